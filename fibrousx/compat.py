@@ -1,0 +1,19 @@
+"""Every difference between the DOLFINx versions we support (0.9 to 0.11),
+and nothing else."""
+
+from __future__ import annotations
+
+import dolfinx
+import dolfinx.fem
+
+VERSION = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])
+
+#: C compiler flags for FFCx kernels.  The fibrous energy's kernels are large;
+#: -O1 compiles them several times faster than -O2 at little cost in speed
+#: (see benchmarks/bench_forms.py).
+JIT_OPTIONS = {"cffi_extra_compile_args": ["-O1"], "cffi_libraries": ["m"]}
+
+
+def expression(expr, points):
+    """A compiled :class:`dolfinx.fem.Expression` at reference ``points``."""
+    return dolfinx.fem.Expression(expr, points, jit_options=JIT_OPTIONS)

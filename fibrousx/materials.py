@@ -1,0 +1,248 @@
+"""Materials as strain energies in UFL.
+
+A material is a frozen, keyword-only dataclass of parameters under the paper's
+symbols, validated once, whose one essential method is the strain energy
+``strain_energy(kin)`` of a :class:`fibrousx.kinematics.Kinematics`.  Stresses
+and tangents are derived from it (:mod:`fibrousx.stress`), never written twice.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+import math
+import numbers
+import warnings
+from dataclasses import dataclass, field
+
+import ufl
+
+from fibrousx.fibre_laws import Exponential, SmoothedPiecewise
+
+INF = math.inf
+
+
+def param(lo=-INF, hi=INF, *, lo_open=True, hi_open=True, default=None, doc=""):
+    """A material parameter with its admissible interval (open by default)."""
+    return field(default=default, metadata={"range": (lo, hi, lo_open, hi_open), "doc": doc})
+
+
+def _check_range(cls_name, name, value, spec):
+    lo, hi, lo_open, hi_open = spec
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or math.isnan(value):
+        raise TypeError(f"{cls_name}: parameter {name} = {value!r} is not a real number")
+    below = value <= lo if lo_open else value < lo
+    above = value >= hi if hi_open else value > hi
+    if below or above:
+        interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        raise ValueError(f"{cls_name}: parameter {name} = {value!r} is outside the allowed range {interval}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Material(abc.ABC):
+    """Base class: validates every parameter field against its range."""
+
+    def __post_init__(self):
+        self._resolve()
+        for f in dataclasses.fields(self):
+            if "range" in f.metadata:
+                _check_range(type(self).__name__, f.name, getattr(self, f.name), f.metadata["range"])
+
+    def _resolve(self):
+        """Fill parameters given through alternatives (e.g. μ, κ for E_b, ν)."""
+
+    def _set(self, name, value):
+        object.__setattr__(self, name, value)
+
+    @abc.abstractmethod
+    def strain_energy(self, kin):
+        """Strain energy density per reference volume, W(F)."""
+
+    def parameters(self) -> dict:
+        """The parameters as a plain dict (for results files and configs)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def _bulk_from_alternatives(mat):
+    """E_b, ν from μ, κ (or check both pairs agree)."""
+    E_b, nu, mu, kappa = mat.E_b, mat.nu, mat.mu, mat.kappa
+    name = type(mat).__name__
+    if E_b is None and nu is None:
+        if mu is None or kappa is None:
+            raise TypeError(f"{name}: give the bulk moduli as (E_b, nu) or as (mu, kappa)")
+        _check_range(name, "mu", mu, (0, INF, True, True))
+        _check_range(name, "kappa", kappa, (0, INF, True, True))
+        mat._set("E_b", 9 * kappa * mu / (3 * kappa + mu))
+        mat._set("nu", (3 * kappa - 2 * mu) / (2 * (3 * kappa + mu)))
+    elif E_b is None or nu is None:
+        raise TypeError(f"{name}: give both E_b and nu (or mu and kappa)")
+    elif mu is not None or kappa is not None:
+        raise TypeError(f"{name}: give the bulk moduli as (E_b, nu) or as (mu, kappa), not both")
+    mat._set("mu", None)
+    mat._set("kappa", None)
+
+
+@dataclass(frozen=True, kw_only=True)
+class NeoHookean(Material):
+    """W_b = μ/2 (Ī1 − 3) + κ/2 (J − 1)², Eq. 1, with μ = E_b/(2(1+ν)),
+    κ = E_b/(3(1−2ν)) (Fig. 2 caption).  Give (E_b, nu) or (mu, kappa)."""
+
+    E_b: float = param(0, doc="Young's modulus of the bulk (isotropic) part")
+    nu: float = param(-1, 0.5, doc="Poisson ratio of the bulk part")
+    mu: float | None = field(default=None, metadata={"doc": "shear modulus (alternative input)"})
+    kappa: float | None = field(default=None, metadata={"doc": "bulk modulus (alternative input)"})
+
+    def _resolve(self):
+        _bulk_from_alternatives(self)
+
+    @property
+    def shear_modulus(self):
+        return self.E_b / (2 * (1 + self.nu))
+
+    @property
+    def bulk_modulus(self):
+        return self.E_b / (3 * (1 - 2 * self.nu))
+
+    def strain_energy(self, kin):
+        return self.shear_modulus / 2 * (kin.I1_bar - 3) + self.bulk_modulus / 2 * (kin.J - 1) ** 2
+
+    def _fibre_modulus_from_chi(self, chi):
+        """E_f = χ (1−ν) E_b / ((1+ν)(1−2ν)), inverse of χ's definition (Fig. 1c)."""
+        return chi * (1 - self.nu) * self.E_b / ((1 + self.nu) * (1 - 2 * self.nu))
+
+    def _chi_from_fibre_modulus(self, E_f):
+        return (1 + self.nu) * (1 - 2 * self.nu) * E_f / ((1 - self.nu) * self.E_b)
+
+
+@dataclass(frozen=True, kw_only=True)
+class FibrousWang(NeoHookean):
+    """W = W_b + Σ_a f(λ_a) (Eqs. 1–4), f the smoothed piecewise fibre law.
+
+    Give the fibre stiffness as ``chi`` (χ = (1+ν)(1−2ν)E_f/((1−ν)E_b)) or as
+    ``E_f``.  λt defaults to 0.25(λc − 1), a quarter of the critical strain
+    (NOTES 2: the text's "λt = 0.25 λc" would put fibres in tension in the
+    unloaded state); λt = 0 is the sharp kink.  A λt with λ1 = λc − λt/2 < 1
+    is accepted with a warning stating the fibre stress at F = I.
+    """
+
+    chi: float | None = param(0, lo_open=False, doc="fibre stiffness ratio χ")
+    E_f: float | None = param(0, lo_open=False, doc="fibre modulus")
+    lambda_c: float = param(1, lo_open=False, doc="critical stretch λc")
+    lambda_t: float | None = param(0, lo_open=False, doc="transition width λt")
+    m: float = param(0, lo_open=False, doc="strain-hardening exponent m")
+    n: float = param(1, lo_open=False, default=5.0, doc="transition exponent n")
+
+    def _resolve(self):
+        super()._resolve()
+        name = type(self).__name__
+        if (self.chi is None) == (self.E_f is None):
+            raise TypeError(f"{name}: give the fibre stiffness as exactly one of chi or E_f")
+        for key in ("chi", "E_f", "lambda_c", "m", "n"):
+            value = getattr(self, key)
+            if value is not None:
+                _check_range(name, key, value, type(self).__dataclass_fields__[key].metadata["range"])
+        if self.E_f is None:
+            self._set("E_f", self._fibre_modulus_from_chi(self.chi))
+        else:
+            self._set("chi", self._chi_from_fibre_modulus(self.E_f))
+        if self.lambda_t is None:
+            self._set("lambda_t", 0.25 * (self.lambda_c - 1))
+
+    def __post_init__(self):
+        super().__post_init__()
+        law = self.fibre_law
+        if law.lambda_1 < 1:
+            s = float(law.df(1.0))
+            warnings.warn(
+                f"FibrousWang: lambda_1 = lambda_c - lambda_t/2 = {law.lambda_1:g} < 1, so the fibres "
+                f"carry stress in the unloaded state: sigma = f'(1) I = {s:.4g} I "
+                f"({s / self.E_b:.3g} E_b) at F = I",
+                stacklevel=3,
+            )
+
+    @classmethod
+    def from_febio(cls, *, mu, k, Ef, lam_c, lam_t, n=5.0, m=1.0):
+        """From FEBio's "Shenoy" material card (same W_b and fibre law)."""
+        return cls(mu=mu, kappa=k, E_f=Ef, lambda_c=lam_c, lambda_t=lam_t, n=n, m=m)
+
+    @property
+    def fibre_law(self) -> SmoothedPiecewise:
+        return SmoothedPiecewise(E_f=self.E_f, lambda_c=self.lambda_c, lambda_t=self.lambda_t, m=self.m, n=self.n)
+
+    def strain_energy(self, kin):
+        law = self.fibre_law
+        return super().strain_energy(kin) + sum(law.f(lam) for lam in kin.principal_stretches())
+
+
+@dataclass(frozen=True, kw_only=True)
+class PrincipalExponential(NeoHookean):
+    """W = W_b + Σ_a f(λ_a) with the exponential law of App. D, Eqs. D5–D7.
+
+    Give C_k1 directly or through χ = (1+ν)(1−2ν)C_k1/((1−ν)E_b) as App. D
+    defines it (note: App. D says χ = 0.2 while the Fig. 7 caption says 0.25).
+    """
+
+    chi: float | None = param(0, lo_open=False, doc="χ of App. D (through C_k1)")
+    C_k1: float | None = param(0, lo_open=False, doc="initial fibre stiffness C_k1")
+    C_k2: float = param(0, doc="exponential hardening C_k2")
+
+    def _resolve(self):
+        super()._resolve()
+        if (self.chi is None) == (self.C_k1 is None):
+            raise TypeError(f"{type(self).__name__}: give exactly one of chi or C_k1")
+        for key in ("chi", "C_k1"):
+            value = getattr(self, key)
+            if value is not None:
+                _check_range(type(self).__name__, key, value, (0, INF, False, True))
+        if self.C_k1 is None:
+            self._set("C_k1", self._fibre_modulus_from_chi(self.chi))
+        else:
+            self._set("chi", self._chi_from_fibre_modulus(self.C_k1))
+
+    @property
+    def fibre_law(self) -> Exponential:
+        return Exponential(C_k1=self.C_k1, C_k2=self.C_k2)
+
+    def fibre_stretches(self, kin):
+        return kin.principal_stretches()
+
+    def strain_energy(self, kin):
+        law = self.fibre_law
+        return NeoHookean.strain_energy(self, kin) + sum(law.f(lam) for lam in self.fibre_stretches(kin))
+
+
+@dataclass(frozen=True, kw_only=True)
+class IsochoricExponential(PrincipalExponential):
+    """The modified-invariant law of App. D, Eqs. D1–D3 (Holzapfel et al.).
+
+    W = W_b + Σ_i k1/(2k2)[exp(k2(Ī_i − 1)²) − 1] for Ī_i ≥ 1, with fibre
+    families along the principal directions of C, the fixed point of App. D's
+    iterative search (fibres along principal stress directions).  Then
+    Ī_a = N_a·C̄ N_a = (J^(-1/3) λ_a)²; as Π_a J^(-1/3) λ_a = 1, at most two
+    Ī_a exceed 1, so summing over all three directions is the two-family law.
+    Parameters as :class:`PrincipalExponential` (C_k1 = k1, C_k2 = k2).
+    """
+
+    def fibre_stretches(self, kin):
+        scale = kin.J ** (-1.0 / 3.0)
+        return tuple(scale * lam for lam in kin.principal_stretches())
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinearElastic(Material):
+    """Small-strain isotropic elasticity, W = λ/2 (tr ε)² + μ ε:ε with
+    ε = sym(F − I).  Used as a linear problem (Figs. 2 and 5)."""
+
+    E_b: float = param(0, doc="Young's modulus")
+    nu: float = param(-1, 0.5, doc="Poisson ratio")
+
+    linear = True
+
+    def strain_energy(self, kin):
+        eps = ufl.sym(kin.F - ufl.Identity(3))
+        mu = self.E_b / (2 * (1 + self.nu))
+        lmbda = self.E_b * self.nu / ((1 + self.nu) * (1 - 2 * self.nu))
+        return lmbda / 2 * ufl.tr(eps) ** 2 + mu * ufl.inner(eps, eps)
+
+
+MATERIALS = {cls.__name__: cls for cls in (NeoHookean, FibrousWang, PrincipalExponential, IsochoricExponential, LinearElastic)}

@@ -1,0 +1,1 @@
+"""Independent references: hand-derived tangents, closed forms, 1-D solvers."""
