@@ -161,6 +161,17 @@ class FibrousWang(NeoHookean):
             )
 
     @classmethod
+    def fig1c(cls):
+        """Fit to collagen I in uniaxial tension (Fig. 1c; kPa).  The caption's
+        "E_b = 8.5" is a misprint for χ = 8.5 (NOTES 3)."""
+        return cls(E_b=2.0, nu=0.3, chi=8.5, lambda_c=1.1, m=10.0)
+
+    @classmethod
+    def fig1d(cls):
+        """Fit to the discrete fibre networks, uniaxial and shear (Fig. 1d; kPa)."""
+        return cls(E_b=10.0, nu=0.49, chi=0.17, lambda_c=1.05, m=1.4)
+
+    @classmethod
     def from_febio(cls, *, mu, k, Ef, lam_c, lam_t, n=5.0, m=1.0):
         """From FEBio's "Shenoy" material card (same W_b and fibre law)."""
         return cls(mu=mu, kappa=k, E_f=Ef, lambda_c=lam_c, lambda_t=lam_t, n=n, m=m)

@@ -1,0 +1,130 @@
+"""The ``fibrousx`` command: a thin layer over the Python API."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+REPRODUCIBLE = ("fig1",)
+
+
+def _parse_assignments(items, what):
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"fibrousx: {what} {item!r} is not of the form NAME=VALUE")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise SystemExit(f"fibrousx: {what} {key}: {value!r} is not a number") from None
+    return out
+
+
+def _material(args):
+    from fibrousx import materials
+
+    if args.preset:
+        return getattr(materials.FibrousWang, args.preset)()
+    cls = materials.MATERIALS.get(args.material)
+    if cls is None:
+        raise SystemExit(f"fibrousx: unknown material {args.material!r}; choose one of {', '.join(materials.MATERIALS)}")
+    try:
+        return cls(**_parse_assignments(args.set, "--set"))
+    except (TypeError, ValueError) as exc:
+        raise SystemExit(f"fibrousx: {exc}") from None
+
+
+def cmd_curve(args):
+    import numpy as np
+
+    from fibrousx import curves, plotting
+    from fibrousx.fit import write_csv
+
+    mat = _material(args)
+    c = curves.curve(mat, args.mode, np.linspace(0, args.max_strain, args.points))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"{type(mat).__name__}_{args.mode}"
+    write_csv(out / f"{stem}.csv", c.strain, c.stress(args.measure),
+              {"cauchy": c.cauchy, "nominal": c.nominal, "lateral_stretch": c.lateral_stretch})
+    plotting.stress_strain(out / f"{stem}.png", [(f"{args.mode}, {args.measure}", c.strain, c.stress(args.measure), "r-")],
+                           title=f"{type(mat).__name__} {args.mode}", ylabel=f"{args.measure} stress")
+    print(f"wrote {out / (stem + '.csv')} and {out / (stem + '.png')}")
+
+
+def cmd_fit(args):
+    from fibrousx import fit
+
+    try:
+        data = [fit.read_csv(p, "uniaxial", args.measure) for p in args.uniaxial or []]
+        data += [fit.read_csv(p, "shear", args.measure) for p in args.shear or []]
+        if not data:
+            raise SystemExit("fibrousx fit: give data with --uniaxial FILE and/or --shear FILE")
+        result = fit.fit(data, free=tuple(args.free.split(",")), fixed=_parse_assignments(args.fix, "--fix"),
+                         initial=_parse_assignments(args.initial, "--initial"))
+    except (fit.DataError, ValueError, TypeError) as exc:
+        raise SystemExit(f"fibrousx fit: {exc}") from None
+    print(result.summary())
+    if args.json:
+        from fibrousx.results import write_json
+
+        write_json(args.json, {"values": result.values, "errors": result.errors, "rms": result.rms,
+                               "n_points": result.n_points, "material": result.material.parameters(),
+                               "data": [d.source for d in data]})
+
+
+def cmd_reproduce(args):
+    import importlib
+
+    targets = REPRODUCIBLE if args.target in ("all", "main") else (args.target,)
+    for target in targets:
+        out = Path(args.out) / target
+        summary = importlib.import_module(f"fibrousx.studies.{target}").run(out)
+        print(f"{target}: wrote {out}")
+        print(json.dumps(summary, indent=1, default=str)[:2000])
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="fibrousx", description=__doc__)
+    p.add_argument("--version", action="version", version=__import__("fibrousx").__version__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("curve", help="material-point stress-strain curve (CSV and PNG)")
+    c.add_argument("--preset", choices=("fig1c", "fig1d"), help="a parameter set of the paper")
+    c.add_argument("--material", default="FibrousWang", help="material class (default FibrousWang)")
+    c.add_argument("--set", action="append", metavar="NAME=VALUE", help="a material parameter, e.g. chi=50")
+    c.add_argument("--mode", choices=("uniaxial", "shear"), default="uniaxial")
+    c.add_argument("--measure", choices=("nominal", "cauchy"), default="nominal")
+    c.add_argument("--max-strain", type=float, default=0.3)
+    c.add_argument("--points", type=int, default=61)
+    c.add_argument("--out", default="output/curve")
+    c.set_defaults(func=cmd_curve)
+
+    f = sub.add_parser("fit", help="fit FibrousWang parameters to stress-strain CSV data")
+    f.add_argument("--uniaxial", action="append", metavar="CSV", help="uniaxial data (columns strain, stress)")
+    f.add_argument("--shear", action="append", metavar="CSV", help="simple-shear data (columns strain, stress)")
+    f.add_argument("--measure", choices=("nominal", "cauchy"), default="nominal")
+    f.add_argument("--free", default="lambda_c,chi,m", help="comma-separated parameters to fit")
+    f.add_argument("--fix", action="append", metavar="NAME=VALUE", help="a fixed parameter, e.g. E_b=2")
+    f.add_argument("--initial", action="append", metavar="NAME=VALUE", help="a starting value")
+    f.add_argument("--json", help="write the fit to this JSON file")
+    f.set_defaults(func=cmd_fit)
+
+    r = sub.add_parser("reproduce", help="reproduce a figure of the paper")
+    r.add_argument("target", choices=(*REPRODUCIBLE, "all", "main"))
+    r.add_argument("--out", default="output")
+    r.set_defaults(func=cmd_reproduce)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    args.func(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

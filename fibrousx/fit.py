@@ -1,0 +1,161 @@
+"""Least-squares fits of material parameters to stress–strain data (Fig. 1c–d).
+
+The model curves are :mod:`fibrousx.curves` evaluated through the material's
+UFL energy, so a fit uses the same constitutive code as the FE solves.
+Uncertainties are standard errors from the Gauss–Newton covariance
+s² (JᵀJ)⁻¹, s² = SSR / (N − p), at the optimum.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fibrousx import curves
+from fibrousx.materials import FibrousWang
+
+#: Bounds of the parameters a fit may free.
+BOUNDS = {
+    "lambda_c": (1.0, 2.0),
+    "chi": (0.0, 1e4),
+    "m": (0.0, 100.0),
+    "E_b": (1e-12, np.inf),
+    "nu": (-0.99, 0.499),
+}
+
+
+class DataError(ValueError):
+    """A data file that cannot be used for fitting."""
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """Measured stress against strain in one test mode."""
+
+    mode: str
+    strain: np.ndarray
+    stress: np.ndarray
+    measure: str = "nominal"
+    source: str = ""
+
+    def __post_init__(self):
+        if self.mode not in curves.MODES:
+            raise DataError(f"unknown test mode {self.mode!r}; choose one of {', '.join(curves.MODES)}")
+        if self.measure not in ("nominal", "cauchy"):
+            raise DataError(f"stress measure must be 'nominal' or 'cauchy', got {self.measure!r}")
+
+
+def read_csv(path, mode, measure="nominal", strain_column="strain", stress_column="stress") -> Dataset:
+    """Read a CSV with a header naming ``strain`` and ``stress`` columns."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: no such file")
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise DataError(f"{path}: empty file")
+    header = [h.strip() for h in rows[0]]
+    for col in (strain_column, stress_column):
+        if col not in header:
+            raise DataError(f"{path}: missing column {col!r} (header has {', '.join(header) or 'nothing'})")
+    i, j = header.index(strain_column), header.index(stress_column)
+    strain, stress = [], []
+    for lineno, row in enumerate(rows[1:], start=2):
+        try:
+            a, b = float(row[i]), float(row[j])
+        except (ValueError, IndexError):
+            raise DataError(f"{path}, row {lineno}: non-numeric or missing value in {row!r}") from None
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise DataError(f"{path}, row {lineno}: non-finite value in {row!r}")
+        strain.append(a)
+        stress.append(b)
+    return Dataset(mode, np.array(strain), np.array(stress), measure, str(path))
+
+
+def write_csv(path, strain, stress, extra=None):
+    """Write strain/stress columns (and any ``extra`` named columns)."""
+    cols = {"strain": strain, "stress": stress, **(extra or {})}
+    with Path(path).open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for row in zip(*cols.values()):
+            w.writerow([f"{v:.10g}" for v in row])
+
+
+@dataclass
+class FitResult:
+    material: FibrousWang
+    values: dict
+    errors: dict
+    rms: float
+    n_points: int
+    correlation: np.ndarray = field(repr=False)
+    success: bool = True
+    message: str = ""
+
+    def summary(self) -> str:
+        lines = [f"{'parameter':>10s} {'value':>12s} {'std. error':>12s}"]
+        for k, v in self.values.items():
+            lines.append(f"{k:>10s} {v:12.6g} {self.errors[k]:12.3g}")
+        lines.append(f"rms residual {self.rms:.4g} over {self.n_points} points")
+        return "\n".join(lines)
+
+
+def fit(datasets, free=("lambda_c", "chi", "m"), fixed=None, initial=None) -> FitResult:
+    """Fit FibrousWang parameters ``free`` to ``datasets``.
+
+    ``fixed`` holds the other parameters (E_b and nu at least, unless freed);
+    ``initial`` starting values of the free ones.
+    """
+    from scipy.optimize import least_squares
+
+    datasets = list(datasets)
+    fixed = dict(fixed or {})
+    start = {"lambda_c": 1.05, "chi": 1.0, "m": 1.0, "E_b": 1.0, "nu": 0.3, **fixed, **(initial or {})}
+    for name in free:
+        if name not in BOUNDS:
+            raise ValueError(f"cannot fit {name!r}; free parameters are chosen from {', '.join(BOUNDS)}")
+    missing = [k for k in ("E_b", "nu") if k not in free and k not in fixed]
+    if missing:
+        raise ValueError(f"give fixed values for {', '.join(missing)} or free them")
+    n_points = sum(len(d.strain) for d in datasets)
+    if n_points <= len(free):
+        raise DataError(f"{n_points} data points cannot determine {len(free)} parameters; need more than {len(free)}")
+    scale = max(np.abs(np.concatenate([d.stress for d in datasets])).max(), 1e-300)
+
+    def material(x):
+        return FibrousWang(**{**start, **dict(zip(free, x))})
+
+    def residual(x):
+        mat = material(x)
+        return np.concatenate(
+            [(curves.curve(mat, d.mode, d.strain).stress(d.measure) - d.stress) / scale for d in datasets]
+        )
+
+    lo, hi = zip(*(BOUNDS[k] for k in free))
+    x0 = np.clip([start[k] for k in free], np.array(lo) + 1e-9, np.array(hi) - 1e-9)
+    sol = least_squares(residual, x0, bounds=(lo, hi), x_scale="jac", diff_step=1e-6)
+    dof = max(n_points - len(free), 1)
+    s2 = 2 * sol.cost / dof
+    JtJ = sol.jac.T @ sol.jac
+    cov = np.linalg.pinv(JtJ) * s2
+    err = np.sqrt(np.maximum(np.diag(cov), 0))
+    d = np.sqrt(np.maximum(np.diag(cov), 1e-300))
+    best = material(sol.x)
+    values = {k: float(getattr(best, k)) for k in free}
+    return FitResult(
+        material=best,
+        values=values,
+        errors=dict(zip(free, map(float, err))),
+        rms=float(np.sqrt(2 * sol.cost / n_points) * scale),
+        n_points=n_points,
+        correlation=cov / np.outer(d, d),
+        success=bool(sol.success),
+        message=str(sol.message),
+    )
+

@@ -1,0 +1,56 @@
+"""Results files: JSON that carries its parameters and versions, written
+atomically (a killed run never leaves a half-written file)."""
+
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import platform
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def provenance() -> dict:
+    """Package, DOLFINx and Python versions, host and time."""
+    import fibrousx
+
+    info = {"fibrousx": fibrousx.__version__, "python": platform.python_version(), "host": platform.node(),
+            "time": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+    try:
+        import dolfinx
+
+        info["dolfinx"] = dolfinx.__version__
+    except ImportError:
+        pass
+    return info
+
+
+def _default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"cannot store {type(o).__name__} in JSON")
+
+
+def atomic_write_text(path, text: str):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def write_json(path, data: dict):
+    """Write ``data`` plus provenance to ``path`` atomically."""
+    atomic_write_text(path, json.dumps({**data, "provenance": provenance()}, indent=2, default=_default) + "\n")
