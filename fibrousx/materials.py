@@ -54,6 +54,14 @@ class Material(abc.ABC):
     def _set(self, name, value):
         object.__setattr__(self, name, value)
 
+    def _check(self, *names):
+        """Validate the named (given) parameters now, before conversions use them."""
+        fields = type(self).__dataclass_fields__
+        for name in names:
+            value = getattr(self, name)
+            if value is not None:
+                _check_range(type(self).__name__, name, value, fields[name].metadata["range"])
+
     @abc.abstractmethod
     def strain_energy(self, kin):
         """Strain energy density per reference volume, W(F)."""
@@ -80,6 +88,7 @@ def _bulk_from_alternatives(mat):
         raise TypeError(f"{name}: give the bulk moduli as (E_b, nu) or as (mu, kappa), not both")
     mat._set("mu", None)
     mat._set("kappa", None)
+    mat._check("E_b", "nu")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -137,10 +146,7 @@ class FibrousWang(NeoHookean):
         name = type(self).__name__
         if (self.chi is None) == (self.E_f is None):
             raise TypeError(f"{name}: give the fibre stiffness as exactly one of chi or E_f")
-        for key in ("chi", "E_f", "lambda_c", "m", "n"):
-            value = getattr(self, key)
-            if value is not None:
-                _check_range(name, key, value, type(self).__dataclass_fields__[key].metadata["range"])
+        self._check("chi", "E_f", "lambda_c", "m", "n")
         if self.E_f is None:
             self._set("E_f", self._fibre_modulus_from_chi(self.chi))
         else:
@@ -154,7 +160,7 @@ class FibrousWang(NeoHookean):
         if law.lambda_1 < 1:
             s = float(law.df(1.0))
             warnings.warn(
-                f"FibrousWang: lambda_1 = lambda_c - lambda_t/2 = {law.lambda_1:g} < 1, so the fibres "
+                f"FibrousWang: lambda_1 = {law.lambda_1:g} (= lambda_c - lambda_t/2) < 1, so the fibres "
                 f"carry stress in the unloaded state: sigma = f'(1) I = {s:.4g} I "
                 f"({s / self.E_b:.3g} E_b) at F = I",
                 stacklevel=3,
@@ -201,10 +207,7 @@ class PrincipalExponential(NeoHookean):
         super()._resolve()
         if (self.chi is None) == (self.C_k1 is None):
             raise TypeError(f"{type(self).__name__}: give exactly one of chi or C_k1")
-        for key in ("chi", "C_k1"):
-            value = getattr(self, key)
-            if value is not None:
-                _check_range(type(self).__name__, key, value, (0, INF, False, True))
+        self._check("chi", "C_k1")
         if self.C_k1 is None:
             self._set("C_k1", self._fibre_modulus_from_chi(self.chi))
         else:
