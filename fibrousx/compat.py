@@ -9,11 +9,15 @@ import dolfinx.fem
 VERSION = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])
 
 #: C compiler flags for FFCx kernels.  The fibrous energy's kernels are large;
-#: -O1 compiles them several times faster than -O2 at little cost in speed
-#: (see benchmarks/bench_forms.py).
-JIT_OPTIONS = {"cffi_extra_compile_args": ["-O1"], "cffi_libraries": ["m"]}
+#: -O1 compiles them several times faster than -O2 (benchmarks/bench_forms.py).
+JIT_OPTIONS = {"cffi_extra_compile_args": ["-O1"]}
 
 
 def expression(expr, points):
     """A compiled :class:`dolfinx.fem.Expression` at reference ``points``."""
     return dolfinx.fem.Expression(expr, points, jit_options=JIT_OPTIONS)
+
+
+def form(f):
+    """Compile a UFL form with the project's JIT options."""
+    return dolfinx.fem.form(f, jit_options=JIT_OPTIONS)

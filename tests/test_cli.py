@@ -1,0 +1,61 @@
+"""The fibrousx command: outputs written, bad input reported without a traceback."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "fibrousx.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_curve_writes_csv_and_png(tmp_path):
+    p = run("curve", "--preset", "fig1d", "--mode", "shear", "--max-strain", "0.4", "--points", "21", "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(open(tmp_path / "FibrousWang_shear.csv")))
+    assert len(rows) == 21 and float(rows[-1]["strain"]) == pytest.approx(0.4)
+    assert (tmp_path / "FibrousWang_shear.png").stat().st_size > 10_000
+
+
+def test_curve_bad_parameter_is_reported(tmp_path):
+    p = run("curve", "--set", "E_b=-2", "--set", "nu=0.3", "--set", "chi=1", "--set", "lambda_c=1.1", "--set", "m=1",
+            "--out", str(tmp_path))
+    assert p.returncode != 0
+    assert "E_b = -2.0 is outside the allowed range" in p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_fit_from_csv(tmp_path):
+    from fibrousx import curves
+    from fibrousx.fit import write_csv
+    from fibrousx.materials import FibrousWang
+
+    strain = np.linspace(0.01, 0.3, 30)
+    write_csv(tmp_path / "data.csv", strain, curves.uniaxial(FibrousWang.fig1c(), strain).nominal)
+    p = run("fit", "--uniaxial", str(tmp_path / "data.csv"), "--fix", "E_b=2", "--fix", "nu=0.3",
+            "--initial", "chi=2", "--json", str(tmp_path / "fit.json"))
+    assert p.returncode == 0, p.stderr
+    result = json.loads((tmp_path / "fit.json").read_text())
+    assert result["values"]["lambda_c"] == pytest.approx(1.1, rel=1e-4)
+    assert result["values"]["chi"] == pytest.approx(8.5, rel=1e-3)
+    assert "dolfinx" in result["provenance"]
+
+
+def test_fit_bad_csv_is_reported(tmp_path):
+    (tmp_path / "bad.csv").write_text("strain,stress\n0.1,x\n")
+    p = run("fit", "--uniaxial", str(tmp_path / "bad.csv"), "--fix", "E_b=2", "--fix", "nu=0.3")
+    assert p.returncode != 0 and "row 2: non-numeric" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_reproduce_fig1(tmp_path):
+    p = run("reproduce", "fig1", "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    res = json.loads((tmp_path / "fig1" / "results.json").read_text())
+    assert res["fig1c"]["parameters"]["chi"] == 8.5
+    assert res["fig1c"]["curves"]["uniaxial"]["knee"]["stiffening"] > 10
+    for name in ("fig1c.png", "fig1d.png", "fig1d_shear.csv", "fig1d_uniaxial.csv", "fig1c_uniaxial.csv"):
+        assert (tmp_path / "fig1" / name).is_file()
