@@ -8,9 +8,10 @@ import dolfinx.fem
 
 VERSION = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])
 
-#: C compiler flags for FFCx kernels.  The fibrous energy's kernels are large;
-#: -O1 compiles them several times faster than -O2 (benchmarks/bench_forms.py).
-JIT_OPTIONS = {"cffi_extra_compile_args": ["-O1"]}
+#: C compiler flags for FFCx kernels (benchmarks/bench_forms.py compares them:
+#: at -O2 the fibrous Jacobian compiles in ~10 s and assembles 15-25 % faster
+#: than at -O1).
+JIT_OPTIONS = {"cffi_extra_compile_args": ["-O2", "-g0"]}
 
 
 def expression(expr, points):
