@@ -22,3 +22,31 @@ def expression(expr, points):
 def form(f):
     """Compile a UFL form with the project's JIT options."""
     return dolfinx.fem.form(f, jit_options=JIT_OPTIONS)
+
+
+
+def read_msh(path, comm, gdim):
+    """(mesh, cell_tags, facet_tags) from a gmsh file, quietly (0.10 returns
+    a MeshData)."""
+    import gmsh
+    from dolfinx.io import gmshio
+
+    if comm.rank == 0:
+        gmsh.initialize(["-noenv"], readConfigFiles=False)
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.open(str(path))
+    try:
+        data = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=gdim)
+    finally:
+        if comm.rank == 0:
+            gmsh.finalize()
+    if VERSION >= (0, 10):
+        return data.mesh, data.cell_tags, data.facet_tags
+    return data
+
+
+def set_bc(b, bcs, x0, alpha):
+    """b ← alpha (g − x0) at the Dirichlet dofs."""
+    import dolfinx.fem.petsc
+
+    dolfinx.fem.petsc.set_bc(b, bcs, x0, alpha)

@@ -1,0 +1,69 @@
+"""Cell contraction: the affine displacement of the cell–matrix interface.
+
+u = −(ε_a (x − x_c), ε_a (y − y_c), ε_b (z − z_c)) on the interface (NOTES 7),
+for a prolate spheroid with long axis z.  Given the volume contraction
+c = 1 − V1/V0 and the polarisation β = (1 − (1−ε_b)/(1−ε_a))/c (Sec. 3.2):
+
+    1 − ε_a = ((1 − c)/(1 − βc))^(1/3),   1 − ε_b = (1 − ε_a)(1 − βc),
+
+using V1 = (4π/3)(1−ε_a)²(1−ε_b)R³ (the paper's V1 drops the 1/3).  A sphere
+contracting by u0 has ε_a = ε_b = u0/R (NOTES 8).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+class LoadingError(ValueError):
+    """An impossible contraction."""
+
+
+@dataclass(frozen=True)
+class Contraction:
+    """Contractile strains ε_a (radial/short axes) and ε_b (long axis z)."""
+
+    epsilon_a: float
+    epsilon_b: float
+
+    def __post_init__(self):
+        for name in ("epsilon_a", "epsilon_b"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise LoadingError(f"Contraction: {name} = {v!r} is not a number")
+            if v >= 1:
+                raise LoadingError(f"Contraction: {name} = {v:g} means contraction of 100 % or more")
+
+    @classmethod
+    def isotropic(cls, strain):
+        """A sphere contracting by u0/R = ``strain`` (Fig. 2)."""
+        return cls(strain, strain)
+
+    @classmethod
+    def from_volume(cls, volume_contraction, beta):
+        """From c = 1 − V1/V0 and β (Figs. 3–4)."""
+        c = volume_contraction
+        if not 0 <= c < 1:
+            raise LoadingError(f"Contraction: volume contraction {c!r} must be in [0, 1)")
+        if not 0 <= beta <= 1:
+            raise LoadingError(f"Contraction: polarisation beta = {beta!r} must be in [0, 1]")
+        one_a = ((1 - c) / (1 - beta * c)) ** (1 / 3)
+        return cls(1 - one_a, 1 - one_a * (1 - beta * c))
+
+    @property
+    def volume_contraction(self):
+        return 1 - (1 - self.epsilon_a) ** 2 * (1 - self.epsilon_b)
+
+    @property
+    def beta(self):
+        c = self.volume_contraction
+        return (1 - (1 - self.epsilon_b) / (1 - self.epsilon_a)) / c if c else 0.0
+
+    def displacement(self, x, centre_z=0.0, dim=3, scale=1.0):
+        """The interface displacement at points x (shape (gdim, N)) as a list
+        of components; ``dim`` = 2 for axisymmetric (r, z)."""
+        s = -scale
+        if dim == 2:
+            return [s * self.epsilon_a * x[0], s * self.epsilon_b * (x[1] - centre_z)]
+        return [s * self.epsilon_a * x[0], s * self.epsilon_a * x[1], s * self.epsilon_b * (x[2] - centre_z)]

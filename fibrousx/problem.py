@@ -1,0 +1,134 @@
+"""A contracting cell in (or on) a matrix: function space, boundary
+conditions, forms and the load-stepped solve.
+
+Boundary kinds (NOTES 9): ``fixed`` (u = 0), ``roller`` (zero normal
+displacement, zero tangential traction: the paper's "symmetry (or periodic)"),
+``free`` (traction-free).  The symmetry axis r = 0 of axisymmetric models
+always has u_r = 0; symmetry planes of quarter/octant models are rollers.
+The cell interface moves affinely (:mod:`fibrousx.loading`), scaled by the
+load factor; on a substrate only its radial displacement is prescribed (the
+cell pulls the gel surface tangentially; NOTES 13).
+"""
+
+from __future__ import annotations
+
+import dolfinx
+import dolfinx.fem
+import numpy as np
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from fibrousx import meshing
+from fibrousx.forms import hyperelastic_forms
+from fibrousx.solver import NewtonSolver, continuation
+from fibrousx.stress import with_constants
+
+BOUNDARY_KINDS = ("fixed", "roller", "free")
+
+#: Normal displacement component of each named plane boundary.
+NORMAL_COMPONENT = {
+    2: {"axis": 0, "axis_top": 0, "sym_z": 1, "outer_r": 0, "outer_z": 1, "side": 0, "bottom": 1, "free_top": 1},
+    3: {"axis": 0, "sym_y": 1, "sym_z": 2, "outer_r": 0, "outer_y": 1, "outer_z": 2},
+}
+
+#: Boundaries whose condition is fixed by the model (axis, symmetry planes).
+IMPOSED = {"axis": "roller", "axis_top": "roller", "sym_y": "roller", "sym_z": "roller"}
+
+
+class BoundaryError(ValueError):
+    """A boundary condition that does not apply to the geometry."""
+
+
+def boundary_conditions(geometry, boundaries: dict) -> dict:
+    """All boundary kinds of a model: defaults, then ``boundaries``, checked."""
+    out = {**geometry.default_boundaries(), **(boundaries or {})}
+    names = set(geometry.boundary_names()) - {"cell"}
+    for name, kind in out.items():
+        if name not in names:
+            raise BoundaryError(f"unknown boundary {name!r} for {type(geometry).__name__}; "
+                                f"its boundaries are {', '.join(sorted(names))}")
+        if name in IMPOSED:
+            raise BoundaryError(f"boundary {name!r} is a symmetry axis/plane; its condition is fixed")
+        if kind not in BOUNDARY_KINDS:
+            raise BoundaryError(f"boundary {name}: kind {kind!r} is not one of {', '.join(BOUNDARY_KINDS)}")
+        if kind == "roller" and name not in NORMAL_COMPONENT[geometry.dim]:
+            raise BoundaryError(f"boundary {name!r} is curved: a roller is supported on plane boundaries only")
+    out.update({n: IMPOSED[n] for n in names if n in IMPOSED})
+    return out
+
+
+class CellProblem:
+    """The finite-element model of one case (geometry, material, contraction)."""
+
+    def __init__(self, geometry, material, contraction, *, degree=2, boundaries=None, comm=MPI.COMM_WORLD,
+                 petsc_options=None):
+        self.geometry, self.material, self.contraction = geometry, material, contraction
+        self.boundaries = boundary_conditions(geometry, boundaries)
+        self.mesh = meshing.mesh(geometry, comm)
+        domain = self.mesh.mesh
+        gdim = domain.geometry.dim
+        self.axisymmetric = geometry.axisymmetric
+        self.V = dolfinx.fem.functionspace(domain, ("Lagrange", degree, (gdim,)))
+        self.u = dolfinx.fem.Function(self.V, name="displacement")
+        self.degree = degree
+        self.symbolic, self.constants = with_constants(material, domain)
+        energy, residual, jacobian = hyperelastic_forms(self.symbolic, self.u, self.axisymmetric)
+        self.energy = energy
+        self._loaded = []  # (Function, its values at full load)
+        self.bcs = self._dirichlet()
+        self.solver = NewtonSolver(residual, jacobian, self.u, self.bcs,
+                                   linear=getattr(material, "linear", False), options=petsc_options)
+
+    @property
+    def cell_centre_z(self):
+        return getattr(self.geometry, "z0", 0.0)
+
+    def _interface_bc(self, fdim, facets):
+        """Dirichlet conditions of the cell interface (all components, or
+        only the radial one on a substrate)."""
+        gdim = self.mesh.mesh.geometry.dim
+        components = self.geometry.interface_components
+        values = lambda x: np.array(self.contraction.displacement(x[:gdim], self.cell_centre_z, dim=gdim))  # noqa: E731
+        if components is None:
+            g = dolfinx.fem.Function(self.V)
+            g.interpolate(values)
+            self._loaded.append((g, g.x.array.copy()))
+            return [dolfinx.fem.dirichletbc(g, dolfinx.fem.locate_dofs_topological(self.V, fdim, facets))]
+        bcs = []
+        for i in components:
+            Vi, _ = self.V.sub(i).collapse()
+            g = dolfinx.fem.Function(Vi)
+            g.interpolate(lambda x, i=i: values(x)[i])
+            self._loaded.append((g, g.x.array.copy()))
+            dofs = dolfinx.fem.locate_dofs_topological((self.V.sub(i), Vi), fdim, facets)
+            bcs.append(dolfinx.fem.dirichletbc(g, dofs, self.V.sub(i)))
+        return bcs
+
+    def _dirichlet(self):
+        fdim = self.mesh.mesh.topology.dim - 1
+        V = self.V
+        bcs = self._interface_bc(fdim, self.mesh.facets("cell"))
+        zero = PETSc.ScalarType(0.0)
+        for name, kind in self.boundaries.items():
+            facets = self.mesh.facets(name)
+            if kind == "fixed":
+                zero_vec = np.zeros(V.mesh.geometry.dim, dtype=PETSc.ScalarType)
+                bcs.append(dolfinx.fem.dirichletbc(zero_vec, dolfinx.fem.locate_dofs_topological(V, fdim, facets), V))
+            elif kind == "roller":
+                i = NORMAL_COMPONENT[V.mesh.geometry.dim][name]
+                dofs = dolfinx.fem.locate_dofs_topological(V.sub(i), fdim, facets)
+                bcs.append(dolfinx.fem.dirichletbc(zero, dofs, V.sub(i)))
+        return bcs
+
+    def set_load(self, t):
+        """Interface displacement at load factor t ∈ [0, 1]."""
+        for g, full in self._loaded:
+            g.x.array[:] = t * full
+
+    def solve(self, report=None, **stepping):
+        """Load-stepped solve to the full contraction; returns the steps."""
+        return continuation(self.solver, self.set_load, report=report, **stepping)
+
+    def dofs(self) -> int:
+        return self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
+
