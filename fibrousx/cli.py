@@ -76,6 +76,21 @@ def cmd_fit(args):
                                "data": [d.source for d in data]})
 
 
+def cmd_run(args):
+    from fibrousx.case import Case, CaseError
+    from fibrousx.run import run
+
+    try:
+        case = Case.load(args.case)
+    except CaseError as exc:
+        raise SystemExit(f"fibrousx run: {args.case}: {exc}") from None
+    out = Path(args.out) if args.out else Path("output") / case.name
+    results = run(case, out, fields=not args.no_fields)
+    if results["status"] != "converged":
+        raise SystemExit(f"fibrousx run: {case.name} failed: {results.get('error')} (see {out / 'results.json'})")
+    print(f"wrote {out}")
+
+
 def cmd_reproduce(args):
     import importlib
 
@@ -112,6 +127,12 @@ def build_parser():
     f.add_argument("--initial", action="append", metavar="NAME=VALUE", help="a starting value")
     f.add_argument("--json", help="write the fit to this JSON file")
     f.set_defaults(func=cmd_fit)
+
+    c = sub.add_parser("run", help="solve one case from a TOML file (results.json, VTX fields, log)")
+    c.add_argument("case", help="CASE.toml")
+    c.add_argument("--out", help="output folder (default output/<case name>)")
+    c.add_argument("--no-fields", action="store_true", help="skip the ParaView files")
+    c.set_defaults(func=cmd_run)
 
     r = sub.add_parser("reproduce", help="reproduce a figure of the paper")
     r.add_argument("target", choices=(*REPRODUCIBLE, "all", "main"))

@@ -50,3 +50,9 @@ def set_bc(b, bcs, x0, alpha):
     import dolfinx.fem.petsc
 
     dolfinx.fem.petsc.set_bc(b, bcs, x0, alpha)
+
+
+def interpolation_points(V):
+    """Reference interpolation points of a function space's element."""
+    element = V.element
+    return element.interpolation_points() if callable(element.interpolation_points) else element.interpolation_points

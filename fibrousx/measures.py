@@ -1,0 +1,213 @@
+"""Measures of a converged state (NOTES 10–12): profiles, forces, the
+aligned region and its reach X_t, the sensing distance X_c.
+
+Every function reads a converged problem and nothing else; results are the
+same on every rank (values are reduced over the communicator).
+"""
+
+from __future__ import annotations
+
+import math
+
+import dolfinx
+import dolfinx.fem
+import dolfinx.geometry
+import numpy as np
+import ufl
+from mpi4py import MPI
+
+from fibrousx import compat
+from fibrousx.kinematics import Kinematics, deformation_gradient
+from fibrousx.stress import first_piola
+
+
+def point_values(f, points):
+    """Values of Function ``f`` at reference ``points`` (N, gdim), on every rank."""
+    mesh = f.function_space.mesh
+    comm = mesh.comm
+    pts = np.zeros((len(points), 3))
+    pts[:, : points.shape[1]] = points
+    tree = dolfinx.geometry.bb_tree(mesh, mesh.topology.dim)
+    candidates = dolfinx.geometry.compute_collisions_points(tree, pts)
+    colliding = dolfinx.geometry.compute_colliding_cells(mesh, candidates, pts)
+    size = f.function_space.value_size if hasattr(f.function_space, "value_size") else int(np.prod(f.ufl_shape))
+    values = np.zeros((len(points), size))
+    found = np.zeros(len(points))
+    idx, cells = [], []
+    for i in range(len(points)):
+        links = colliding.links(i)
+        if len(links):
+            idx.append(i)
+            cells.append(links[0])
+    if idx:
+        values[idx] = f.eval(pts[idx], np.array(cells, dtype=np.int32)).reshape(len(idx), -1)
+        found[idx] = 1
+    total = comm.allreduce(found, op=MPI.SUM)
+    if np.any(total == 0):
+        raise ValueError(f"{int(np.sum(total == 0))} points lie outside the mesh")
+    return comm.allreduce(values, op=MPI.SUM) / total[:, None]
+
+
+def _tensor_field(problem, expr, name):
+    """Interpolate a 3×3 UFL tensor into a discontinuous field of degree p − 1
+    whose interpolation points are interior (Legendre variant), so that the
+    hoop term u_r/r is never evaluated on the axis r = 0."""
+    import basix
+    import basix.ufl
+
+    mesh = problem.mesh.mesh
+    deg = max(problem.degree - 1, 0)
+    element = basix.ufl.element("DG", mesh.basix_cell(), deg, basix.LagrangeVariant.legendre, shape=(3, 3))
+    V = dolfinx.fem.functionspace(mesh, element)
+    f = dolfinx.fem.Function(V, name=name)
+    f.interpolate(compat.expression(expr, compat.interpolation_points(V)))
+    return f
+
+
+def kinematics(problem):
+    return Kinematics(deformation_gradient(problem.u, problem.axisymmetric), axisymmetric=problem.axisymmetric)
+
+
+def axis_points(problem, axis, X):
+    """Reference points at distance X from the cell centre along ``axis``
+    ('r' / 'x': the equator; 'z': the long axis)."""
+    gdim = problem.mesh.mesh.geometry.dim
+    zc = problem.cell_centre_z
+    pts = np.zeros((len(X), gdim))
+    if axis in ("r", "x"):
+        pts[:, 0] = X
+        pts[:, gdim - 1] = zc if gdim == 2 else 0.0
+        if gdim == 3:
+            pts[:, 2] = zc
+    elif axis == "z":
+        pts[:, gdim - 1] = zc + X
+    else:
+        raise ValueError(f"axis must be 'r' or 'z', got {axis!r}")
+    return pts
+
+
+def displacement_profile(problem, axis, X):
+    """Displacement along ``axis`` (the component along it) at distances X."""
+    gdim = problem.mesh.mesh.geometry.dim
+    component = 0 if axis in ("r", "x") else gdim - 1
+    return point_values(problem.u, axis_points(problem, axis, X))[:, component]
+
+
+def force_profile(problem, X):
+    """F(X) = 4π X² P_RR(X) on the equator of a spherical cell: the radial
+    force through the sphere of reference radius X, from the nominal (first
+    Piola–Kirchhoff) stress; equal to 4π x² σ_rr on the deformed sphere."""
+    P = _tensor_field(problem, first_piola(problem.symbolic, kinematics(problem)), "P")
+    values = point_values(P, axis_points(problem, "r", X)).reshape(-1, 3, 3)
+    return 4 * math.pi * X**2 * values[:, 0, 0]
+
+
+def cell_states(problem):
+    """Per cell (at its midpoint): C (N, 3, 3) and the midpoint coordinates."""
+    mesh = problem.mesh.mesh
+    tdim = mesh.topology.dim
+    n = mesh.topology.index_map(tdim).size_local
+    cmap = mesh.geometry.cmap
+    X = np.full((1, tdim), 1.0 / (tdim + 1))
+    C = compat.expression(kinematics(problem).C, X).eval(mesh, np.arange(n, dtype=np.int32))
+    midpoints = dolfinx.mesh.compute_midpoints(mesh, tdim, np.arange(n, dtype=np.int32))
+    del cmap
+    return np.asarray(C).reshape(n, 3, 3), midpoints[:, : mesh.geometry.dim]
+
+
+def principal_state(C):
+    """Principal stretches (descending) and the direction of the largest, of C."""
+    mu, N = np.linalg.eigh(C)
+    lam = np.sqrt(np.maximum(mu, 0))[:, ::-1]
+    return lam, N[:, :, -1]
+
+
+def aligned_region(problem, lambda_c):
+    """X_t (NOTES 10): the aligned region is where λ_max ≥ λc; its part that
+    touches the cell is found by a flood fill over cell neighbours on rank 0.
+    Returns {"max": X_t/R over that region, "long_axis": X_t/R along the long
+    axis, "cells": number of aligned cells touching the cell}."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    mesh = problem.mesh.mesh
+    comm = mesh.comm
+    tdim = mesh.topology.dim
+    C, mid = cell_states(problem)
+    lam, _ = principal_state(C)
+    aligned = lam[:, 0] >= lambda_c
+    n = len(lam)
+    mesh.topology.create_connectivity(tdim, 0)
+    c2v = mesh.topology.connectivity(tdim, 0)
+    local_vertices = c2v.array.reshape(n if n else 0, -1)[:n] if n else np.zeros((0, tdim + 1), dtype=np.int64)
+    vmap = mesh.topology.index_map(0)
+    global_vertices = vmap.local_to_global(local_vertices.ravel().astype(np.int32)).reshape(local_vertices.shape)
+    # cells touching the cell interface
+    fdim = tdim - 1
+    mesh.topology.create_connectivity(fdim, tdim)
+    f2c = mesh.topology.connectivity(fdim, tdim)
+    touching = np.zeros(n, dtype=bool)
+    for f in problem.mesh.facets("cell"):
+        for c in f2c.links(f):
+            if c < n:
+                touching[c] = True
+    parts = comm.gather((mid, aligned, touching, global_vertices), root=0)
+    result = None
+    if comm.rank == 0:
+        mid = np.concatenate([p[0] for p in parts])
+        aligned = np.concatenate([p[1] for p in parts])
+        touching = np.concatenate([p[2] for p in parts])
+        verts = np.concatenate([p[3] for p in parts])
+        idx = np.flatnonzero(aligned)
+        result = {"max": 0.0, "long_axis": 0.0, "cells": 0}
+        if len(idx):
+            # aligned cells sharing a vertex are connected
+            sub = verts[idx]
+            rows = np.repeat(np.arange(len(idx)), sub.shape[1])
+            _, vid = np.unique(sub.ravel(), return_inverse=True)
+            incidence = coo_matrix((np.ones(len(rows)), (rows, vid)), shape=(len(idx), vid.max() + 1)).tocsr()
+            adjacency = incidence @ incidence.T
+            _, labels = connected_components(adjacency, directed=False)
+            keep = np.isin(labels, np.unique(labels[touching[idx]]))
+            chosen = idx[keep]
+            centre = np.zeros(mid.shape[1])
+            centre[-1] = problem.cell_centre_z
+            dist = np.linalg.norm(mid[chosen] - centre, axis=1)
+            R = problem.geometry.R
+            result["max"] = float(dist.max() / R) if len(chosen) else 0.0
+            result["cells"] = int(len(chosen))
+    result = comm.bcast(result, root=0)
+    result["long_axis"] = long_axis_reach(problem, lambda_c)
+    return result
+
+
+def long_axis_reach(problem, lambda_c, samples=2000):
+    """Distance X_t/R along the long (z) axis from the cell to where λ_max
+    first drops below λc."""
+    geo = problem.geometry
+    z_max = geo.L - problem.cell_centre_z
+    X = np.linspace(geo.b, z_max, samples)
+    X[0] += 1e-9 * geo.L
+    X[-1] -= 1e-9 * geo.L
+    Cf = _tensor_field(problem, kinematics(problem).C, "C")
+    lam, _ = principal_state(point_values(Cf, axis_points(problem, "z", X)).reshape(-1, 3, 3))
+    below = np.flatnonzero(lam[:, 0] < lambda_c)
+    if len(below) == 0:
+        return float(X[-1] / geo.R)
+    if below[0] == 0:
+        return float(geo.b / geo.R) if lam[0, 0] >= lambda_c else 0.0
+    return float(X[below[0]] / geo.R)
+
+
+def sensing_distance(X, u, level=0.1):
+    """X_c where the profile u(X)/u(X[0]) first falls to ``level`` (NOTES 11);
+    nan if it never does within X."""
+    u = np.asarray(u)
+    if abs(u[0]) <= 1e-12 * np.abs(u).max(initial=0.0) or u[0] == 0:
+        return math.nan  # no displacement at the cell edge along this line
+    ratio = u / u[0]
+    below = np.flatnonzero(ratio <= level)
+    if len(below) == 0:
+        return math.nan
+    i = below[0]
+    return float(np.interp(level, [ratio[i], ratio[i - 1]], [X[i], X[i - 1]]))

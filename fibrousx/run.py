@@ -1,0 +1,165 @@
+"""Run one case: solve, measure, write fields and results.json.
+
+Output folder: ``results.json`` (every input parameter, mesh statistics,
+load-step and Newton history, versions, measures), ``run.log``, and for a
+converged run ParaView files (VTX): ``displacement.bp`` and ``cells.bp``
+(principal stretches, largest stretch, fibre direction, aligned indicator,
+Cauchy stress, per cell).  A run that fails writes results.json with
+``"status": "failed"`` and the error, and no fields.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from fibrousx import measures
+from fibrousx.problem import CellProblem
+from fibrousx.results import write_json
+from fibrousx.solver import ConvergenceError
+
+
+class Log:
+    """Progress to the terminal (rank 0) and to run.log."""
+
+    def __init__(self, path, comm, quiet=False):
+        self.comm, self.quiet = comm, quiet
+        self.fh = open(path, "a") if comm.rank == 0 else None
+
+    def __call__(self, msg):
+        if self.comm.rank == 0:
+            line = f"{time.strftime('%H:%M:%S')} {msg}"
+            self.fh.write(line + "\n")
+            self.fh.flush()
+            if not self.quiet:
+                print(line, flush=True)
+
+    def close(self):
+        if self.fh:
+            self.fh.close()
+
+
+def profile_distances(geometry, axis, samples=200):
+    """Reference distances from the cell edge to the outer boundary along an axis."""
+    start = geometry.a if axis == "r" else geometry.b
+    stop = geometry.L - (getattr(geometry, "z0", 0.0) if axis == "z" else 0.0)
+    return start * (stop / start) ** np.linspace(0, 1, samples) * (1 - 1e-9 * np.linspace(0, 1, samples))
+
+
+def measure(case, problem) -> dict:
+    """All measures of a converged state (NOTES 10–12), normalised by R."""
+    geo = problem.geometry
+    out = {}
+    if type(geo).__name__ == "Substrate":
+        X = geo.R * (geo.L / geo.R) ** np.linspace(0, 1, 200) * (1 - 1e-9 * np.linspace(0, 1, 200))
+        pts = np.column_stack([X, np.zeros_like(X)])
+        u = measures.point_values(problem.u, pts)[:, 0]
+        out["surface_profile"] = {"X_over_R": X / geo.R, "u_over_u0": u / u[0]}
+        out["X_c_over_R"] = measures.sensing_distance(X, u) / geo.R
+    else:
+        for axis in ("r", "z"):
+            X = profile_distances(geo, axis)
+            u = measures.displacement_profile(problem, axis, X)
+            out[f"profile_{axis}"] = {"X_over_R": X / geo.R, "u_over_u0": u / u[0]}
+            out[f"X_c_over_R_{axis}"] = measures.sensing_distance(X, u) / geo.R
+        if geo.a == geo.b:
+            X = profile_distances(geo, "r")
+            F = measures.force_profile(problem, X)
+            out["force_profile"] = {"X_over_R": X / geo.R, "F_over_F0": F / F[0], "F0": F[0],
+                                    "measure": "4 pi X^2 P_RR (nominal stress, reference sphere)"}
+    if case.lambda_c is not None:
+        reach = measures.aligned_region(problem, case.lambda_c)
+        out["X_t_over_R"] = reach["max"]
+        out["X_t_over_R_long_axis"] = reach["long_axis"]
+        out["aligned_cells"] = reach["cells"]
+    return out
+
+
+def write_fields(problem, out: Path, lambda_c):
+    """VTX files: the displacement and per-cell fibre fields."""
+    import dolfinx
+    import dolfinx.fem
+    import dolfinx.io
+
+    from fibrousx import compat
+    from fibrousx.stress import cauchy
+
+    mesh = problem.mesh.mesh
+    tdim = mesh.topology.dim
+    n = mesh.topology.index_map(tdim).size_local
+    kin = measures.kinematics(problem)
+    mid = np.full((1, tdim), 1.0 / (tdim + 1))
+    cells = np.arange(n, dtype=np.int32)
+    F = np.asarray(compat.expression(kin.F, mid).eval(mesh, cells)).reshape(n, 3, 3)
+    sigma = np.asarray(compat.expression(cauchy(problem.symbolic, kin), mid).eval(mesh, cells)).reshape(n, 9)
+    lam, N = measures.principal_state(np.swapaxes(F, 1, 2) @ F)
+    nvec = np.einsum("nij,nj->ni", F, N)
+    nvec /= np.linalg.norm(nvec, axis=1, keepdims=True)
+    fields = {"principal_stretches": (lam, (3,)), "largest_stretch": (lam[:, 0], ()),
+              "fibre_direction": (nvec, (3,)), "cauchy_stress": (sigma, (3, 3))}
+    if lambda_c is not None:
+        fields["aligned"] = ((lam[:, 0] >= lambda_c).astype(float), ())
+    functions = []
+    for name, (values, shape) in fields.items():
+        V = dolfinx.fem.functionspace(mesh, ("DG", 0, shape))
+        f = dolfinx.fem.Function(V, name=name)
+        bs = V.dofmap.index_map_bs
+        f.x.array.reshape(-1, bs)[V.dofmap.list[:n, 0]] = np.asarray(values).reshape(n, bs)
+        f.x.scatter_forward()
+        functions.append(f)
+    with dolfinx.io.VTXWriter(mesh.comm, str(out / "displacement.bp"), [problem.u], engine="BP4") as w:
+        w.write(0.0)
+    with dolfinx.io.VTXWriter(mesh.comm, str(out / "cells.bp"), functions, engine="BP4") as w:
+        w.write(0.0)
+
+
+def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False) -> dict:
+    """Solve ``case`` and write its results into ``out``; returns the results."""
+    out = Path(out)
+    if comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+    comm.barrier()
+    log = Log(out / "run.log", comm, quiet)
+    results = {"case": case.parameters(), "status": "running", "steps": []}
+    tic = time.perf_counter()
+    try:
+        log(f"[{case.name}] meshing and setting up")
+        problem = CellProblem(case.geometry, case.material, case.contraction, degree=case.degree,
+                              boundaries=case.boundaries, comm=comm, petsc_options=case.petsc_options)
+        results["mesh"] = problem.mesh.statistics()
+        results["dofs"] = problem.dofs()
+        log(f"[{case.name}] {results['dofs']} dofs, {results['mesh']['cells']} cells, {comm.size} rank(s)")
+
+        def report(step):
+            results["steps"].append(step.__dict__)
+            state = "converged" if step.converged else f"diverged (SNES reason {step.reason}), cutting back"
+            log(f"[{case.name}] load {step.load:6.3f} (increment {step.increment:.3g}): {state} "
+                f"in {step.iterations} Newton iterations, {step.seconds:.2f} s")
+
+        problem.solve(report=report, **case.stepping)
+        results["measures"] = measure(case, problem)
+        if fields:
+            write_fields(problem, out, case.lambda_c)
+        results["status"] = "converged"
+        m = results["measures"]
+        summary = {k: v for k, v in m.items() if isinstance(v, float) and not math.isnan(v)}
+        log(f"[{case.name}] done: {', '.join(f'{k} = {v:.4g}' for k, v in summary.items())}")
+    except ConvergenceError as exc:
+        results.update(status="failed", error=str(exc))
+        log(f"[{case.name}] FAILED: {exc}")
+    except Exception as exc:
+        results.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+        log(f"[{case.name}] FAILED: {type(exc).__name__}: {exc}")
+        raise
+    finally:
+        results["seconds"] = time.perf_counter() - tic
+        results["newton_iterations"] = sum(s["iterations"] for s in results["steps"])
+        if comm.rank == 0:
+            write_json(out / "results.json", results)
+        log.close()
+    return results
