@@ -91,7 +91,8 @@ class CellInMatrix(Geometry):
     ``dim = 2``: axisymmetric (r, z) quarter domain [0, L] × [0, L] (a
     cylinder when revolved), or with ``outer = "sphere"`` the quarter annulus
     R_cell ≤ ρ ≤ L (a spherical shell; needs a = b); z = 0 is a symmetry plane.
-    ``dim = 3``: the octant [0, L]³ with symmetry planes x, y, z = 0.
+    ``dim = 3``: the octant [0, L]³ (or of the ball ρ ≤ L) with symmetry
+    planes x, y, z = 0.
     ``z0 > 0`` (axisymmetric) puts the cell centre on the axis at z0, the plane
     z = 0 being the mid-plane to a mirror cell: a pair of cells at centre
     distance 2 z0 (Fig. 6a–c).
@@ -130,8 +131,8 @@ class CellInMatrix(Geometry):
             raise GeometryError(f"{name}: dim = {self.dim!r} must be 2 (axisymmetric) or 3")
         if self.outer not in ("box", "sphere"):
             raise GeometryError(f"{name}: outer = {self.outer!r} must be 'box' or 'sphere'")
-        if self.outer == "sphere" and (self.a != self.b or self.dim != 2 or self.z0):
-            raise GeometryError(f"{name}: outer = 'sphere' needs a spherical cell (a = b) at the origin, dim = 2")
+        if self.outer == "sphere" and (self.a != self.b or self.z0):
+            raise GeometryError(f"{name}: outer = 'sphere' needs a spherical cell (a = b) at the origin")
         if self.z0 < 0 or (self.z0 and self.dim != 2):
             raise GeometryError(f"{name}: z0 = {self.z0!r} must be >= 0 (and only for dim = 2)")
         if self.z0 and self.z0 <= self.b:
@@ -155,6 +156,9 @@ class CellInMatrix(Geometry):
             occ.cut([(2, domain)], [(2, cav)])
         else:
             domain = occ.addBox(0, 0, 0, L, L, L)
+            if self.outer == "sphere":
+                ball = occ.addSphere(0, 0, 0, L)
+                domain = occ.intersect([(3, ball)], [(3, domain)])[0][0][1]
             cav = occ.addSphere(0, 0, 0, 1)
             occ.dilate([(3, cav)], 0, 0, 0, self.a, self.a, self.b)
             occ.cut([(3, domain)], [(3, cav)])
@@ -188,6 +192,8 @@ class CellInMatrix(Geometry):
                     groups["outer_y"].append(tag)
                 elif z0 > L - eps:
                     groups["outer_z"].append(tag)
+                elif max(x1, y1, z1) > L - eps:
+                    groups["outer"].append(tag)
                 else:
                     groups["cell"].append(tag)
         groups = {k: v for k, v in groups.items() if v or k in ("cell", "axis", "sym_z")}
@@ -205,7 +211,8 @@ class CellInMatrix(Geometry):
 
     def boundary_names(self):
         if self.dim == 3:
-            return ("cell", "axis", "sym_y", "sym_z", "outer_r", "outer_y", "outer_z")
+            outer = ("outer",) if self.outer == "sphere" else ("outer_r", "outer_y", "outer_z")
+            return ("cell", "axis", "sym_y", "sym_z", *outer)
         names = ["cell", "axis", "sym_z"] + (["outer"] if self.outer == "sphere" else ["outer_r", "outer_z"])
         return tuple(names + (["axis_top"] if self.z0 else []))
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import time
+import weakref
 from dataclasses import dataclass, field
 
 import dolfinx
@@ -40,10 +41,9 @@ def default_options(gdim: int, linear: bool) -> dict:
     if gdim == 2:
         opts.update({"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"})
     else:
-        opts.update({"ksp_type": "cg", "ksp_rtol": 1e-10, "ksp_max_it": 1000, "pc_type": "gamg",
+        opts.update({"ksp_type": "cg", "ksp_rtol": 1e-8, "ksp_max_it": 1000, "pc_type": "gamg",
                      "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
-                     "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg",
-                     "matptap_via": "scalable"})
+                     "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg"})
     return opts
 
 
@@ -63,6 +63,12 @@ def rigid_body_modes(V):
     basis[5][:, 2], basis[5][:, 1] = X[:, 1], -X[:, 2]
     dolfinx.la.orthonormalize(vecs)
     return PETSc.NullSpace().create(vectors=[v.petsc_vec for v in vecs], comm=V.mesh.comm), vecs
+
+
+def _forget_options(names):
+    db = PETSc.Options()
+    for name in names:
+        db.delValue(name)
 
 
 @dataclass
@@ -93,9 +99,15 @@ class NewtonSolver:
         db = PETSc.Options()
         user = {k[len(prefix):]: v for k, v in db.getAll().items()
                 if k.startswith(prefix) and not k[len(prefix):][:1].isdigit()}
-        self._options = {**default_options(gdim, linear), **user, **(options or {})}
+        defaults = default_options(gdim, linear)
+        self._options = {**defaults, **user, **(options or {})}
         for k, v in self._options.items():
             db[self.prefix + k] = v
+        # Our defaults leave the options database with the solver (so PETSc
+        # does not report the ones a solver type ignores); options the user
+        # gave stay, and PETSc reports them at exit if nothing used them.
+        mine = [self.prefix + k for k in defaults if k not in user and k not in (options or {})]
+        self._cleanup = weakref.finalize(self, _forget_options, mine)
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(self.prefix)
         self.snes.setFunction(self._residual, self.b)
@@ -133,9 +145,7 @@ class NewtonSolver:
         return SolveResult(ok, self.snes.getIterationNumber(), reason, list(self._norms))
 
     def destroy(self):
-        db = PETSc.Options()
-        for k in self._options:
-            db.delValue(self.prefix + k)
+        self._cleanup()
         for obj in (self.snes, self.A, self.b, self.x):
             obj.destroy()
 
