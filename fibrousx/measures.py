@@ -125,8 +125,9 @@ def principal_state(C):
 def aligned_region(problem, lambda_c):
     """X_t (NOTES 10): the aligned region is where λ_max ≥ λc; its part that
     touches the cell is found by a flood fill over cell neighbours on rank 0.
-    Returns {"max": X_t/R over that region, "long_axis": X_t/R along the long
-    axis, "cells": number of aligned cells touching the cell}."""
+    Returns {"max": X_t/R over that region (from cell midpoints), "cells":
+    the number of its cells, and for cells in a matrix "long_axis": X_t/R
+    along the long axis}."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -159,7 +160,7 @@ def aligned_region(problem, lambda_c):
         touching = np.concatenate([p[2] for p in parts])
         verts = np.concatenate([p[3] for p in parts])
         idx = np.flatnonzero(aligned)
-        result = {"max": 0.0, "long_axis": 0.0, "cells": 0}
+        result = {"max": 0.0, "cells": 0}
         if len(idx):
             # aligned cells sharing a vertex are connected
             sub = verts[idx]
@@ -177,7 +178,8 @@ def aligned_region(problem, lambda_c):
             result["max"] = float(dist.max() / R) if len(chosen) else 0.0
             result["cells"] = int(len(chosen))
     result = comm.bcast(result, root=0)
-    result["long_axis"] = long_axis_reach(problem, lambda_c)
+    if hasattr(problem.geometry, "b"):  # a cell in a matrix: also along its long axis
+        result["long_axis"] = long_axis_reach(problem, lambda_c)
     return result
 
 

@@ -75,8 +75,9 @@ def measure(case, problem) -> dict:
     if case.lambda_c is not None:
         reach = measures.aligned_region(problem, case.lambda_c)
         out["X_t_over_R"] = reach["max"]
-        out["X_t_over_R_long_axis"] = reach["long_axis"]
         out["aligned_cells"] = reach["cells"]
+        if "long_axis" in reach:
+            out["X_t_over_R_long_axis"] = reach["long_axis"]
     return out
 
 

@@ -1,0 +1,118 @@
+"""Geometry, contraction and case validation: impossible input is rejected
+before gmsh or PETSc run, with the offending key named."""
+
+import numpy as np
+import pytest
+
+from fibrousx import meshing
+from fibrousx.case import Case, CaseError
+from fibrousx.geometry import CellInMatrix, GeometryError, Substrate
+from fibrousx.loading import Contraction, LoadingError
+
+
+@pytest.mark.parametrize("make, fragment", [
+    (lambda: CellInMatrix(a=5.0, b=5.0, L=4.0), "does not fit in the matrix L = 4"),
+    (lambda: CellInMatrix(z0=1.5, b=2.0), "cells overlap"),
+    (lambda: Substrate(H=0.0), "H = 0.0 must be a positive number"),
+    (lambda: Substrate(H=-1.0), "H = -1.0 must be a positive number"),
+    (lambda: Substrate(R=12.0, L=10.0), "does not fit on the disc"),
+    (lambda: CellInMatrix.spheroid(alpha=1.0), "alpha = 1.0 must be in"),
+    (lambda: CellInMatrix(a=1.0, b=2.0, outer="sphere"), "needs a spherical cell"),
+    (lambda: CellInMatrix(h_cell=0.8), "too coarse"),
+    (lambda: CellInMatrix(order=3), "order = 3 must be 1 or 2"),
+])
+def test_impossible_geometry(make, fragment):
+    with pytest.raises(GeometryError, match=fragment):
+        make()
+
+
+def test_spheroid_has_equal_volume_and_shape():
+    g = CellInMatrix.spheroid(R=1.0, alpha=2 / 3)
+    assert g.a**2 * g.b == pytest.approx(1.0)
+    assert 1 - g.a / g.b == pytest.approx(2 / 3)
+
+
+def test_named_boundaries_cover_the_mesh():
+    """Every boundary facet carries exactly one name; the cell arc has the
+    right length (quarter ellipse perimeter, Ramanujan)."""
+    import dolfinx
+    import ufl
+
+    g = CellInMatrix.spheroid(alpha=0.5, L=10.0, h_cell=0.05)
+    m = meshing.mesh(g)
+    mesh = m.mesh
+    fdim = mesh.topology.dim - 1
+    mesh.topology.create_connectivity(fdim, fdim + 1)
+    boundary = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+    named = np.concatenate([m.facets(n) for n in g.boundary_names()])
+    assert sorted(named) == sorted(boundary)
+    ds = ufl.Measure("ds", domain=mesh, subdomain_data=m.facet_tags)
+    length = mesh.comm.allreduce(dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ds(g.TAGS["cell"]))))
+    a, b = g.a, g.b
+    h = ((a - b) / (a + b)) ** 2
+    quarter = np.pi * (a + b) * (1 + 3 * h / (10 + np.sqrt(4 - 3 * h))) / 4
+    assert length == pytest.approx(quarter, rel=1e-3)
+
+
+def test_mesh_is_cached_by_parameters():
+    g = CellInMatrix(L=8.0, h_cell=0.2)
+    first = meshing.mesh(g).path
+    assert first.exists() and meshing.mesh(g).path == first
+    assert meshing.mesh(CellInMatrix(L=8.0, h_cell=0.25)).path != first
+
+
+def test_contraction_from_volume():
+    c = Contraction.from_volume(0.55, 1.0)
+    assert c.epsilon_a == pytest.approx(0.0, abs=1e-15) and c.epsilon_b == pytest.approx(0.55)
+    for vc, beta in [(0.55, 0.0), (0.3, 0.4), (0.8, 0.9)]:
+        c = Contraction.from_volume(vc, beta)
+        assert c.volume_contraction == pytest.approx(vc) and c.beta == pytest.approx(beta)
+    assert Contraction.from_volume(0.3, 0.0).epsilon_a == pytest.approx(1 - 0.7 ** (1 / 3))
+
+
+@pytest.mark.parametrize("make, fragment", [
+    (lambda: Contraction(1.0, 0.2), "100 % or more"),
+    (lambda: Contraction.isotropic(1.2), "100 % or more"),
+    (lambda: Contraction.from_volume(1.0, 0.5), "must be in \\[0, 1\\)"),
+    (lambda: Contraction.from_volume(0.5, 1.5), "beta = 1.5"),
+    (lambda: Contraction("a", 0.1), "not a number"),
+])
+def test_impossible_contraction(make, fragment):
+    with pytest.raises(LoadingError, match=fragment):
+        make()
+
+
+BASE = {"geometry": {"type": "CellInMatrix", "L": 10.0},
+        "material": {"type": "NeoHookean", "E_b": 1.0, "nu": 0.3},
+        "loading": {"strain": 0.1}}
+
+
+@pytest.mark.parametrize("change, fragment", [
+    ({"geometry": {"type": "CellInMatrix", "Length": 10.0}}, r"\[geometry\]: unknown key 'Length'; allowed: .*L"),
+    ({"geometry": {"type": "Box"}}, r"type = 'Box'; choose one of CellInMatrix, Substrate"),
+    ({"material": {"type": "NeoHookean", "E": 1.0, "nu": 0.3}}, r"\[material\]: unknown key 'E'"),
+    ({"material": {"type": "NeoHookean", "E_b": -1.0, "nu": 0.3}}, r"E_b = -1.0 is outside"),
+    ({"loading": {"strain": 0.1, "beta": 1.0}}, r"\[loading\]: give one of"),
+    ({"boundaries": {"top": "fixed"}}, r"unknown boundary 'top'"),
+    ({"boundaries": {"outer_r": "glued"}}, r"kind 'glued' is not one of fixed, roller, free"),
+    ({"boundaries": {"axis": "free"}}, r"symmetry axis/plane"),
+    ({"solver": {"degree": 3}}, r"degree = 3; allowed: 1, 2"),
+    ({"solver": {"tolerance": 1e-3}}, r"\[solver\]: unknown key 'tolerance'"),
+    ({"output": {}}, r"\[case\]: unknown key 'output'"),
+])
+def test_case_errors_name_the_key(change, fragment):
+    with pytest.raises(CaseError, match=fragment):
+        Case.from_dict({**BASE, **change})
+
+
+def test_case_from_toml(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[geometry]\ntype = "CellInMatrix"\nR = 1.0\nalpha = 0.5\nL = 10.0\n'
+                    '[material]\ntype = "FibrousWang"\nE_b = 1.0\nnu = 0.3\nchi = 50.0\nlambda_c = 1.04\nm = 30.0\n'
+                    '[loading]\nvolume_contraction = 0.55\nbeta = 1.0\n')
+    case = Case.load(path)
+    assert case.name == "c" and case.lambda_c == 1.04 and case.geometry.order == 2
+    assert case.parameters()["contraction"]["volume_contraction"] == pytest.approx(0.55)
+    (tmp_path / "bad.toml").write_text("[geometry\n")
+    with pytest.raises(CaseError, match="bad.toml"):
+        Case.load(tmp_path / "bad.toml")
