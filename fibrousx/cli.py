@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-REPRODUCIBLE = ("fig1",)
+REPRODUCIBLE = ("fig1", "fig2")
 
 
 def _parse_assignments(items, what):
@@ -95,9 +95,11 @@ def cmd_reproduce(args):
     import importlib
 
     targets = REPRODUCIBLE if args.target in ("all", "main") else (args.target,)
+    if args.target == "main":  # the README's main job: every figure, quick
+        args.quick = True
     for target in targets:
         out = Path(args.out) / target
-        summary = importlib.import_module(f"fibrousx.studies.{target}").run(out)
+        summary = importlib.import_module(f"fibrousx.studies.{target}").run(out, quick=args.quick)
         print(f"{target}: wrote {out}")
         print(json.dumps(summary, indent=1, default=str)[:2000])
 
@@ -137,6 +139,7 @@ def build_parser():
     r = sub.add_parser("reproduce", help="reproduce a figure of the paper")
     r.add_argument("target", choices=(*REPRODUCIBLE, "all", "main"))
     r.add_argument("--out", default="output")
+    r.add_argument("--quick", action="store_true", help="coarse meshes: minutes instead of the full resolution")
     r.set_defaults(func=cmd_reproduce)
     return p
 

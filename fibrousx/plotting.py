@@ -23,3 +23,39 @@ def stress_strain(path, series, title="", xlabel="strain", ylabel="stress", mark
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def log_profiles(path, series, xlabel, ylabel, title="", ylim=None):
+    """Log–log profiles [(label, X, y, style)]."""
+    fig, ax = plt.subplots(figsize=(5, 3.8), dpi=120)
+    for label, x, y, style in series:
+        ax.loglog(x, y, style, label=label)
+    ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
+    if ylim:
+        ax.set_ylim(*ylim)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(frameon=False, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def contours(path, panels, extent, levels=None, label="", cmap="jet"):
+    """Filled contours of nodal fields on triangulations, one panel each:
+    panels = [(title, points (N, 2), triangles (M, 3), values (N,))]."""
+    import matplotlib.tri as mtri
+    import numpy as np
+
+    levels = np.linspace(0, 1, 21) if levels is None else levels
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.2), dpi=120, squeeze=False)
+    for i, (ax, (title, pts, tris, values)) in enumerate(zip(axes[0], panels)):
+        t = mtri.Triangulation(pts[:, 0], pts[:, 1], tris)
+        cs = ax.tricontourf(t, np.clip(values, levels[0], levels[-1]), levels=levels, cmap=cmap)
+        ax.set(xlim=(0, extent), ylim=(0, extent), aspect="equal", title=title, xlabel="r / R")
+        if i == 0:
+            ax.set_ylabel("z / R")
+    fig.colorbar(cs, ax=axes[0].tolist(), shrink=0.8, label=label)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

@@ -119,8 +119,9 @@ def write_fields(problem, out: Path, lambda_c):
         w.write(0.0)
 
 
-def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False) -> dict:
-    """Solve ``case`` and write its results into ``out``; returns the results."""
+def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=None) -> dict:
+    """Solve ``case`` and write its results into ``out``; returns the results.
+    ``on_converged(problem, results)`` may post-process the converged state."""
     out = Path(out)
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
@@ -146,6 +147,8 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False) -> dict:
         results["measures"] = measure(case, problem)
         if fields:
             write_fields(problem, out, case.lambda_c)
+        if on_converged:
+            on_converged(problem, results)
         results["status"] = "converged"
         m = results["measures"]
         summary = {k: v for k, v in m.items() if isinstance(v, float) and not math.isnan(v)}

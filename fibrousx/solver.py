@@ -33,8 +33,8 @@ def default_options(gdim: int, linear: bool) -> dict:
         "snes_type": "ksponly" if linear else "newtonls",
         "snes_linesearch_type": "basic",  # full steps; a diverged step is cut back
         "snes_rtol": 1e-10,
-        "snes_atol": 1e-11,
-        "snes_stol": 0.0,
+        "snes_atol": 1e-10,
+        "snes_stol": 1e-10,  # round-off floors the residual on large domains
         "snes_max_it": 30,
         "snes_divergence_tolerance": 1e8,
     }

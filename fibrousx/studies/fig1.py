@@ -34,7 +34,8 @@ def knee(c: curves.Curve, lambda_c: float) -> dict:
     return {"critical_strain": eps_c, "slope_below": below, "slope_above": above, "stiffening": above / below}
 
 
-def run(out, points=101) -> dict:
+def run(out, quick=False, points=101) -> dict:
+    """Material-point curves are cheap: ``quick`` changes nothing."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = {}
