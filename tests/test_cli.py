@@ -59,3 +59,18 @@ def test_reproduce_fig1(tmp_path):
     assert res["fig1c"]["curves"]["uniaxial"]["knee"]["stiffening"] > 10
     for name in ("fig1c.png", "fig1d.png", "fig1d_shear.csv", "fig1d_uniaxial.csv", "fig1c_uniaxial.csv"):
         assert (tmp_path / "fig1" / name).is_file()
+
+
+def test_reproduce_fig2_quick(tmp_path):
+    p = run("reproduce", "fig2", "--quick", "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    res = json.loads((tmp_path / "fig2" / "results.json").read_text())
+    cases = res["cases"]
+    assert set(cases) == {"linear", "neo-Hookean", "fibrous m=0", "fibrous m=0, fixed", "fibrous m=30"}
+    for name, c in cases.items():
+        assert all(np.isfinite(v) for v in c["u_over_u0_at"].values()), name
+    # the fibrous matrix carries the displacement much farther (Fig. 2a)
+    assert cases["fibrous m=0"]["range_10_percent_over_R"] > 2 * cases["linear"]["range_10_percent_over_R"]
+    for name in ("fig2a_displacement.png", "fig2b_force.png", "fig2cf_contours.png"):
+        assert (tmp_path / "fig2" / name).stat().st_size > 10_000
+    assert (tmp_path / "fig2" / "fibrous_m30" / "displacement.bp").exists()
