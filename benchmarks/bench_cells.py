@@ -8,12 +8,14 @@ step, peak memory.
 
 Matrix λc = 1.04, χ = 50, m = 30, E_b = 1, ν = 0.3, L/R = 20, rollers
 outside (Fig. 3); meshes as in the figure studies (R/20 at the cell).
+PETSc options pass through: ``-fibrousx_ksp_type gmres`` etc.
 """
 
 from __future__ import annotations
 
 import argparse
 import resource
+import sys
 import time
 
 from mpi4py import MPI
@@ -22,6 +24,7 @@ from fibrousx.geometry import CellInMatrix
 from fibrousx.loading import Contraction
 from fibrousx.materials import FibrousWang
 from fibrousx.problem import CellProblem
+from fibrousx.solver import take_petsc_options
 
 MATERIAL = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.04, m=30.0)
 
@@ -31,7 +34,7 @@ def main():
     p.add_argument("case", choices=("sphere", "spheroid", "octant"))
     p.add_argument("--h", type=float, default=None, help="mesh size at the cell (default 0.05; octant 0.1)")
     p.add_argument("--growth", type=float, default=None)
-    args = p.parse_args()
+    args = p.parse_args(take_petsc_options(sys.argv[1:]))
     comm = MPI.COMM_WORLD
     contraction = Contraction.from_volume(0.55, 1.0 if args.case == "spheroid" else 0.0)
     if args.case == "octant":
@@ -42,13 +45,16 @@ def main():
     t0 = time.perf_counter()
     problem = CellProblem(geo, MATERIAL, contraction)
     setup = time.perf_counter() - t0
-    steps = problem.solve()
+    if comm.rank == 0:
+        print(f"{args.case}: {problem.dofs()} DOFs, set up in {setup:.1f} s; solving", flush=True)
+    steps = problem.solve(report=lambda s: comm.rank == 0 and print(
+        f"  load {s.load:.3f}: {'ok' if s.converged else 'cut back'}, {s.iterations} its, {s.seconds:.1f} s", flush=True))
     total = time.perf_counter() - t0
     mem = comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, op=MPI.SUM)
     ok = [s for s in steps if s.converged]
+    cells = problem.mesh.statistics()["cells"]  # collective
     if comm.rank == 0:
-        print(f"{args.case}: {problem.dofs()} DOFs on {comm.size} rank(s), "
-              f"{problem.mesh.statistics()['cells']} cells")
+        print(f"{args.case}: {problem.dofs()} DOFs on {comm.size} rank(s), {cells} cells")
         print(f"  setup (mesh, forms) {setup:.1f} s; solve {total - setup:.1f} s; total {total:.1f} s")
         print(f"  load steps {len(ok)} accepted, {len(steps) - len(ok)} cut back; "
               f"Newton iterations {sum(s.iterations for s in steps)} "

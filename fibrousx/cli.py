@@ -105,7 +105,9 @@ def cmd_reproduce(args):
 
 
 def build_parser():
-    p = argparse.ArgumentParser(prog="fibrousx", description=__doc__)
+    p = argparse.ArgumentParser(prog="fibrousx", description=__doc__,
+                                epilog="PETSc options pass through with the prefix fibrousx_, "
+                                       "e.g. -fibrousx_ksp_type gmres -fibrousx_pc_type gamg")
     p.add_argument("--version", action="version", version=__import__("fibrousx").__version__)
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -145,7 +147,9 @@ def build_parser():
 
 
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    from fibrousx.solver import take_petsc_options
+
+    args = build_parser().parse_args(take_petsc_options(sys.argv[1:] if argv is None else list(argv)))
     args.func(args)
     return 0
 

@@ -28,6 +28,30 @@ class ConvergenceError(RuntimeError):
     """Load stepping could not reach the full load."""
 
 
+def take_petsc_options(argv, prefix="fibrousx_"):
+    """Move ``-fibrousx_<option> [value]`` arguments from ``argv`` into the
+    PETSc options database; returns the remaining arguments."""
+    rest, db, i = [], PETSc.Options(), 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg.startswith("-" + prefix):
+            has_value = i + 1 < len(argv) and not (argv[i + 1].startswith("-") and not _is_number(argv[i + 1]))
+            db[arg[1:]] = argv[i + 1] if has_value else ""
+            i += 2 if has_value else 1
+        else:
+            rest.append(arg)
+            i += 1
+    return rest
+
+
+def _is_number(text):
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def default_options(gdim: int, linear: bool) -> dict:
     opts = {
         "snes_type": "ksponly" if linear else "newtonls",
