@@ -26,20 +26,24 @@ def form(f):
 
 
 def read_msh(path, comm, gdim):
-    """(mesh, cell_tags, facet_tags) from a gmsh file, quietly (0.10 returns
-    a MeshData)."""
-    import gmsh
-    from dolfinx.io import gmshio
+    """(mesh, cell_tags, facet_tags) from a gmsh file, quietly.  DOLFINx 0.10
+    renamed ``dolfinx.io.gmshio`` to ``dolfinx.io.gmsh`` and returns a MeshData."""
+    import gmsh as gmsh_api
+
+    if VERSION >= (0, 10):
+        from dolfinx.io import gmsh as gmshio
+    else:
+        from dolfinx.io import gmshio
 
     if comm.rank == 0:
-        gmsh.initialize(["-noenv"], readConfigFiles=False)
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.open(str(path))
+        gmsh_api.initialize(["-noenv"], readConfigFiles=False)
+        gmsh_api.option.setNumber("General.Terminal", 0)
+        gmsh_api.open(str(path))
     try:
-        data = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=gdim)
+        data = gmshio.model_to_mesh(gmsh_api.model, comm, 0, gdim=gdim)
     finally:
         if comm.rank == 0:
-            gmsh.finalize()
+            gmsh_api.finalize()
     if VERSION >= (0, 10):
         return data.mesh, data.cell_tags, data.facet_tags
     return data
@@ -56,3 +60,13 @@ def interpolation_points(V):
     """Reference interpolation points of a function space's element."""
     element = V.element
     return element.interpolation_points() if callable(element.interpolation_points) else element.interpolation_points
+
+
+def create_vector(form):
+    """A PETSc vector for a linear form (DOLFINx ≥ 0.10 takes its space)."""
+    import inspect
+
+    import dolfinx.fem.petsc
+
+    first = next(iter(inspect.signature(dolfinx.fem.petsc.create_vector).parameters))
+    return dolfinx.fem.petsc.create_vector(form if first == "L" else form.function_spaces[0])

@@ -110,7 +110,7 @@ class NewtonSolver:
         self.u, self.bcs = u, bcs
         self.R, self.J = compat.form(residual), compat.form(jacobian)
         comm = u.function_space.mesh.comm
-        self.b = dolfinx.fem.petsc.create_vector(self.R)
+        self.b = compat.create_vector(self.R)
         self.A = dolfinx.fem.petsc.create_matrix(self.J)
         self.x = self.b.duplicate()
         gdim = u.function_space.mesh.geometry.dim
