@@ -17,6 +17,7 @@ Every unknown key is reported with the keys allowed in its place.
 from __future__ import annotations
 
 import dataclasses
+import json
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -131,14 +132,16 @@ class Case:
 
     @classmethod
     def load(cls, path) -> "Case":
+        """From a TOML file (or the JSON a sweep writes for each case)."""
         path = Path(path)
         try:
-            d = tomllib.loads(path.read_text())
+            text = path.read_text()
+            d = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
         except FileNotFoundError:
             raise CaseError(f"{path}: no such file") from None
-        except tomllib.TOMLDecodeError as exc:
+        except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
             raise CaseError(f"{path}: {exc}") from None
-        return cls.from_dict(d, name=path.stem)
+        return cls.from_dict(d, name=d.get("name", path.stem) if isinstance(d, dict) else path.stem)
 
     def parameters(self) -> dict:
         return {

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-REPRODUCIBLE = ("fig1", "fig2")
+REPRODUCIBLE = ("fig1", "fig2", "fig3")
 
 
 def _parse_assignments(items, what):
@@ -91,6 +91,23 @@ def cmd_run(args):
     print(f"wrote {out}")
 
 
+def cmd_sweep(args):
+    from fibrousx import sweep
+    from fibrousx.case import CaseError
+
+    try:
+        study = sweep.load(args.study)
+        settings = study.get("sweep", {})
+        rows = sweep.run(study, Path(args.out) if args.out else Path("output") / study["name"],
+                         workers=args.workers or settings.get("workers", 2),
+                         ranks_per_case=args.ranks_per_case or settings.get("ranks_per_case", 1),
+                         fields=args.fields)
+    except CaseError as exc:
+        raise SystemExit(f"fibrousx sweep: {args.study}: {exc}") from None
+    failed = [r["case"] for r in rows if r["status"] != "converged"]
+    print(f"{len(rows) - len(failed)} of {len(rows)} cases converged" + (f"; failed: {', '.join(failed)}" if failed else ""))
+
+
 def cmd_reproduce(args):
     import importlib
 
@@ -137,6 +154,14 @@ def build_parser():
     c.add_argument("--out", help="output folder (default output/<case name>)")
     c.add_argument("--no-fields", action="store_true", help="skip the ParaView files")
     c.set_defaults(func=cmd_run)
+
+    w = sub.add_parser("sweep", help="run every case of a study (grid or list), resumable; writes table.csv")
+    w.add_argument("study", help="STUDY.toml")
+    w.add_argument("--out", help="output folder (default output/<study name>)")
+    w.add_argument("--workers", type=int, help="concurrent cases on this machine (default 2)")
+    w.add_argument("--ranks-per-case", type=int, help="under mpirun: ranks of each case's sub-communicator")
+    w.add_argument("--fields", action="store_true", help="also write each case's ParaView files")
+    w.set_defaults(func=cmd_sweep)
 
     r = sub.add_parser("reproduce", help="reproduce a figure of the paper")
     r.add_argument("target", choices=(*REPRODUCIBLE, "all", "main"))

@@ -107,11 +107,9 @@ def cell_states(problem):
     mesh = problem.mesh.mesh
     tdim = mesh.topology.dim
     n = mesh.topology.index_map(tdim).size_local
-    cmap = mesh.geometry.cmap
     X = np.full((1, tdim), 1.0 / (tdim + 1))
     C = compat.expression(kinematics(problem).C, X).eval(mesh, np.arange(n, dtype=np.int32))
     midpoints = dolfinx.mesh.compute_midpoints(mesh, tdim, np.arange(n, dtype=np.int32))
-    del cmap
     return np.asarray(C).reshape(n, 3, 3), midpoints[:, : mesh.geometry.dim]
 
 

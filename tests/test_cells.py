@@ -67,6 +67,17 @@ def test_linear_elastic_is_lame_and_one_step():
 FINITE = dict(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.02, m=30.0)
 
 
+def profile_error(problem, ref, X, axes=("r", "z")):
+    """Largest |u/u0 − u_ref/u_ref0| over X along the axes, relative to the
+    smallest reference value (conservative relative error)."""
+    want = ref.u(X) / ref.u(X[0])
+    errors = []
+    for axis in axes:
+        u = measures.displacement_profile(problem, axis, X)
+        errors.append(np.abs(u / u[0] - want).max() / want.min())
+    return max(errors)
+
+
 @pytest.fixture(scope="module")
 def radial_reference():
     return solve_radial(FibrousWang(**FINITE), 0.25, 20.0)
@@ -77,11 +88,9 @@ def test_finite_strain_axisymmetric_matches_radial_solver(strain):
     ref = solve_radial(FibrousWang(**FINITE), strain, 20.0)
     p = CellProblem(shell(20.0), FibrousWang(**FINITE), Contraction.isotropic(strain))
     p.solve()
-    X = np.linspace(1, 10, 91)
-    want = ref.u(X) / ref.u(1.0)
-    for axis in ("r", "z"):
-        u = measures.displacement_profile(p, axis, X)
-        assert np.abs(u / u[0] - want).max() / want.min() < 0.005, axis  # measured 4e-4
+    err = profile_error(p, ref, np.linspace(1, 10, 91))
+    print(f"axisymmetric, {strain:.0%} contraction: error {err:.2e}")
+    assert err < 0.005
 
 
 @pytest.mark.slow
@@ -91,11 +100,9 @@ def test_finite_strain_3d_octant_matches_radial_solver():
     geo = CellInMatrix(L=L, outer="sphere", dim=3, order=2, h_cell=0.15, growth=0.25)
     p = CellProblem(geo, FibrousWang(**FINITE), Contraction.isotropic(0.25))
     p.solve()
-    X = np.linspace(1, 10, 46)
-    want = ref.u(X) / ref.u(1.0)
-    for axis in ("r", "z"):
-        u = measures.displacement_profile(p, axis, X)
-        assert np.abs(u / u[0] - want).max() / want.min() < 0.01, axis  # measured 5.4e-3
+    err = profile_error(p, ref, np.linspace(1, 10, 46))
+    print(f"3D octant, {p.dofs()} DOFs: error {err:.2e}")
+    assert err < 0.01
 
 
 def test_mesh_convergence_of_u_and_transmission_distance(radial_reference):

@@ -74,3 +74,18 @@ def test_reproduce_fig2_quick(tmp_path):
     for name in ("fig2a_displacement.png", "fig2b_force.png", "fig2cf_contours.png"):
         assert (tmp_path / "fig2" / name).stat().st_size > 10_000
     assert (tmp_path / "fig2" / "fibrous_m30" / "displacement.bp").exists()
+
+
+def test_reproduce_fig3_quick(tmp_path):
+    """Shape and polarisation extend the aligned region (Fig. 3e)."""
+    p = run("reproduce", "fig3", "--quick", "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    res = json.loads((tmp_path / "fig3" / "results.json").read_text())
+    table = np.array(res["phase_diagram"]["X_t_over_R"])
+    assert table.shape == (3, 3) and np.all(np.isfinite(table)) and not res["failed"]
+    assert table[0, 0] < table[0, -1] and table[0, 0] < table[-1, 0]  # each anisotropy helps
+    assert table[-1, -1] > 3 * table[0, 0]  # and most when combined
+    rows = list(csv.DictReader(open(tmp_path / "fig3" / "fig3e" / "table.csv")))
+    assert len(rows) == 9 and all(r["status"] == "converged" for r in rows)
+    for name in ("fig3ad_aligned_regions.png", "fig3e_phase_diagram.png", "fig3f_contraction.png"):
+        assert (tmp_path / "fig3" / name).stat().st_size > 10_000

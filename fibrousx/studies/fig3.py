@@ -1,0 +1,144 @@
+"""Fig. 3: how cell shape α and contraction polarisation β set the reach
+X_t of the aligned-fibre region.
+
+Prolate spheroids of size R (α = 1 − a/b) contract by 55 % of their volume
+(β = 0 isotropic, β = 1 along the long axis only) in a fibrous matrix
+(λc = 1.04, χ = 50, m = 30) of size L = 20R with rollers on all boundaries.
+(a–d) the aligned region λ_max ≥ λc for α ∈ {0, 2/3} × β ∈ {0, 1};
+(e) X_t/R over α × β; (f) X_t/R against the volume contraction.
+X_t is the largest distance from the cell centre reached by the aligned
+region touching the cell (NOTES 10), from cell midpoints.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fibrousx import measures, sweep
+from fibrousx.case import Case
+from fibrousx.results import write_json
+from fibrousx.run import run as run_case
+
+MATRIX = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0}
+L = 20.0
+GRID = {
+    "quick": {"alpha": [0.0, 1 / 3, 2 / 3], "beta": [0.0, 0.5, 1.0], "contraction": [0.15, 0.35, 0.55]},
+    "full": {"alpha": [0.0, 0.2, 0.4, 0.6, 2 / 3, 0.8], "beta": [0.0, 0.2, 0.4, 0.6, 0.8, 1.0],
+             "contraction": [0.1, 0.2, 0.3, 0.4, 0.5, 0.55, 0.6]},
+}
+MESH = {"quick": (0.1, 0.25), "full": (0.05, 0.1)}
+CORNERS = [(0.0, 0.0), (0.0, 1.0), (2 / 3, 0.0), (2 / 3, 1.0)]
+
+
+def base(quick, contraction=0.55, beta=0.0, alpha=0.0):
+    h, growth = MESH["quick" if quick else "full"]
+    return {"geometry": {"type": "CellInMatrix", "R": 1.0, "alpha": alpha, "L": L, "h_cell": h, "growth": growth},
+            "material": dict(MATRIX), "loading": {"volume_contraction": contraction, "beta": beta}}
+
+
+def aligned_field(problem):
+    """Cell midpoints, triangles and λ_max per cell (for the contours)."""
+    C, mid = measures.cell_states(problem)
+    lam, _ = measures.principal_state(C)
+    mesh = problem.mesh.mesh
+    x = mesh.geometry.x[:, :2]
+    n = len(lam)
+    tris = mesh.geometry.dofmap[:n, :3]
+    return x, tris, lam[:, 0]
+
+
+def contours(out, quick):
+    """(a–d): λ_max in the aligned region for the four corner cases."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.tri as mtri
+
+    fig, axes = plt.subplots(1, 4, figsize=(13, 3.6), dpi=120)
+    reach = {}
+    for ax, (alpha, beta) in zip(axes, CORNERS):
+        name = f"contour_alpha={alpha:.3g}_beta={beta:g}"
+        got = {}
+        res = run_case(Case.from_dict({**base(quick, beta=beta, alpha=alpha), "name": name}), out / name,
+                       quiet=True, on_converged=lambda p, r: got.update(field=aligned_field(p)))
+        x, tris, lam = got["field"]
+        masked = np.ma.masked_less(lam, MATRIX["lambda_c"])
+        t = mtri.Triangulation(x[:, 0], x[:, 1], tris)
+        pc = ax.tripcolor(t, facecolors=np.ma.filled(np.clip(masked, 1.04, 1.1), np.nan), cmap="jet",
+                          vmin=1.04, vmax=1.1)
+        ax.set(xlim=(0, L), ylim=(0, L), aspect="equal", xlabel="r / R",
+               title=f"α = {alpha:.2g}, β = {beta:g}\nX_t = {res['measures']['X_t_over_R']:.1f}R")
+        reach[f"alpha={alpha:.3g}, beta={beta:g}"] = res["measures"]["X_t_over_R"]
+    axes[0].set_ylabel("z / R")
+    fig.colorbar(pc, ax=axes.tolist(), shrink=0.8, label="largest principal stretch (aligned region)")
+    fig.savefig(out / "fig3ad_aligned_regions.png")
+    plt.close(fig)
+    return reach
+
+
+def run(out, quick=False) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    grid = GRID["quick" if quick else "full"]
+    reach = contours(out, quick)
+    phase = sweep.run({"name": "fig3e", "base": base(quick),
+                       "grid": {"geometry.alpha": grid["alpha"], "loading.beta": grid["beta"]}}, out / "fig3e")
+    curves = sweep.run({"name": "fig3f", "base": base(quick),
+                        "cases": [{"geometry.alpha": a, "loading.beta": b, "loading.volume_contraction": c}
+                                  for a, b in CORNERS for c in grid["contraction"]]}, out / "fig3f")
+    table = np.full((len(grid["alpha"]), len(grid["beta"])), np.nan)
+    for r in phase:
+        if r["status"] == "converged":
+            i = int(np.argmin(np.abs(np.array(grid["alpha"]) - float(r["geometry.alpha"]))))
+            j = int(np.argmin(np.abs(np.array(grid["beta"]) - float(r["loading.beta"]))))
+            table[i, j] = float(r["X_t_over_R"])
+    _plot_phase(out / "fig3e_phase_diagram.png", grid, table)
+    _plot_curves(out / "fig3f_contraction.png", curves)
+    summary = {"X_t_over_R_corners": reach, "phase_diagram": {"alpha": grid["alpha"], "beta": grid["beta"],
+                                                             "X_t_over_R": table},
+               "range": [float(np.nanmin(table)), float(np.nanmax(table))],
+               "failed": [r["case"] for r in phase + curves if r["status"] != "converged"]}
+    write_json(out / "results.json", {"study": "fig3", "quick": quick, **summary})
+    return summary
+
+
+def _plot_phase(path, grid, table):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=120)
+    pc = ax.pcolormesh(grid["beta"], grid["alpha"], table, shading="nearest", cmap="jet", vmin=4, vmax=20)
+    for i, a in enumerate(grid["alpha"]):
+        for j, b in enumerate(grid["beta"]):
+            ax.text(b, a, f"{table[i, j]:.1f}", ha="center", va="center", fontsize=7, color="w")
+    ax.set(xlabel="polarisation β", ylabel="shape α", title="Fig. 3e: X_t / R (55 % volume contraction)")
+    fig.colorbar(pc, label="X_t / R")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _plot_curves(path, rows):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.8), dpi=120)
+    for alpha, beta in CORNERS:
+        pts = sorted((float(r["loading.volume_contraction"]), float(r["X_t_over_R"])) for r in rows
+                     if r["status"] == "converged" and abs(float(r["geometry.alpha"]) - alpha) < 1e-9
+                     and float(r["loading.beta"]) == beta)
+        if pts:
+            ax.plot(*zip(*pts), "o-", label=f"α = {alpha:.2g}, β = {beta:g}")
+    ax.set(xlabel="volume contraction", ylabel="X_t / R", title="Fig. 3f")
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

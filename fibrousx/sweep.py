@@ -1,0 +1,211 @@
+"""Parameter sweeps: many cases from one study, run concurrently, resumable.
+
+A study is a base case plus a grid (Cartesian product) or a list of
+overrides of dotted case keys::
+
+    name = "fig3e"
+    [base]                      # a case, as in fibrousx.case
+    ...
+    [grid]
+    "geometry.alpha" = [0.0, 0.4, 0.6667]
+    "loading.beta" = [0.0, 1.0]
+
+or ``[[cases]]`` tables of overrides.  Each case runs in ``OUT/<case>/``;
+a case whose results.json exists (converged or failed) is skipped, so an
+interrupted sweep resumes where it stopped (results are written
+atomically).  A failed case is recorded with its error and the sweep goes
+on.  Cases run in ``workers`` separate processes (``fibrousx run``), or,
+under ``mpirun -n N``, on sub-communicators of ``ranks_per_case`` ranks.
+``OUT/table.csv`` has one row per case: parameters, measures, status, time.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import itertools
+import json
+import math
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+from fibrousx.case import Case, CaseError
+from fibrousx.results import atomic_write_text
+
+MEASURES = ("X_t_over_R", "X_t_over_R_long_axis", "X_c_over_R", "X_c_over_R_r", "X_c_over_R_z", "aligned_cells")
+
+
+def _set(d, dotted, value):
+    keys = dotted.split(".")
+    for k in keys[:-1]:
+        d = d.setdefault(k, {})
+    d[keys[-1]] = value
+
+
+def _label(overrides):
+    return "_".join(f"{k.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
+                    for k, v in overrides.items()) or "base"
+
+
+def expand(study: dict) -> list[tuple[str, dict, dict]]:
+    """(case name, overrides, case dict) for every case of a study."""
+    unknown = set(study) - {"name", "base", "grid", "cases", "sweep"}
+    if unknown:
+        raise CaseError(f"study: unknown key(s) {', '.join(sorted(unknown))}; allowed: name, base, grid, cases, sweep")
+    if "base" not in study:
+        raise CaseError("study: missing [base] case")
+    if ("grid" in study) == ("cases" in study):
+        raise CaseError("study: give exactly one of [grid] or [[cases]]")
+    if "grid" in study:
+        keys = list(study["grid"])
+        combos = [dict(zip(keys, values)) for values in itertools.product(*(study["grid"][k] for k in keys))]
+    else:
+        combos = [dict(c) for c in study["cases"]]
+    out = []
+    for overrides in combos:
+        d = copy.deepcopy(study["base"])
+        for k, v in overrides.items():
+            _set(d, k, v)
+        name = overrides.pop("name", None) or _label(overrides)
+        d["name"] = name
+        Case.from_dict(d)  # validate every case before anything runs
+        out.append((name, overrides, d))
+    return out
+
+
+def load(path) -> dict:
+    path = Path(path)
+    try:
+        study = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise CaseError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{path}: {exc}") from None
+    study.setdefault("name", path.stem)
+    return study
+
+
+def _status(case_dir: Path):
+    f = case_dir / "results.json"
+    if not f.exists():
+        return None
+    try:
+        return json.loads(f.read_text())
+    except json.JSONDecodeError:
+        return None
+
+
+def _row(name, overrides, res):
+    m = res.get("measures", {}) if res else {}
+    row = {"case": name, **overrides}
+    for k in MEASURES:
+        v = m.get(k)
+        row[k] = "" if v is None or (isinstance(v, float) and math.isnan(v)) else v
+    row.update(status=res.get("status", "missing") if res else "missing",
+               seconds=round(res.get("seconds", 0.0), 2) if res else "",
+               newton_iterations=res.get("newton_iterations", "") if res else "",
+               dofs=res.get("dofs", "") if res else "",
+               error=(res.get("error", "") if res else "")[:200])
+    return row
+
+
+def write_table(out: Path, cases, results):
+    rows = [_row(name, ov, results.get(name)) for name, ov, _ in cases]
+    fields = list(dict.fromkeys(k for r in rows for k in r))
+    import io
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields)
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(out / "table.csv", buf.getvalue())
+    return rows
+
+
+def _progress(i, n, name, res, t0):
+    status = res.get("status", "?") if res else "missing"
+    m = res.get("measures", {}) if res else {}
+    bits = ", ".join(f"{k} = {m[k]:.3g}" for k in ("X_t_over_R", "X_c_over_R") if isinstance(m.get(k), float))
+    bar = "#" * int(20 * i / n)
+    print(f"[{bar:<20s}] {i}/{n} {name}: {status}{', ' + bits if bits else ''} "
+          f"({time.perf_counter() - t0:.0f} s elapsed)", flush=True)
+
+
+def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dict]:
+    """Run every case of ``study`` not yet finished; returns the table rows."""
+    from mpi4py import MPI
+
+    out = Path(out)
+    cases = expand(study)
+    comm = MPI.COMM_WORLD
+    if comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / "study.json", json.dumps(study, indent=2, default=str))
+    results = {name: _status(out / name) for name, _, _ in cases}
+    todo = [(name, d) for name, _, d in cases if not results[name] or results[name].get("status") == "running"]
+    t0 = time.perf_counter()
+    if comm.rank == 0 and len(todo) < len(cases):
+        print(f"{study['name']}: {len(cases) - len(todo)} of {len(cases)} cases already done", flush=True)
+    if comm.size > 1:
+        _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm)
+    else:
+        _run_in_processes(todo, out, workers, fields, cases, results, t0)
+    results = {name: _status(out / name) for name, _, _ in cases}
+    return write_table(out, cases, results) if comm.rank == 0 else []
+
+
+def _run_in_processes(todo, out, workers, fields, cases, results, t0):
+    pending = list(todo)
+    running = []
+    done = sum(1 for r in results.values() if r and r.get("status") != "running")
+    while pending or running:
+        while pending and len(running) < max(workers, 1):
+            name, d = pending.pop(0)
+            case_dir = out / name
+            case_dir.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(case_dir / "case.json", json.dumps(d, indent=2))
+            cmd = [sys.executable, "-m", "fibrousx.cli", "run", str(case_dir / "case.json"), "--out", str(case_dir)]
+            if not fields:
+                cmd.append("--no-fields")
+            log = open(case_dir / "stdout.log", "w")
+            running.append((name, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log))
+        time.sleep(0.2)
+        for item in list(running):
+            name, proc, log = item
+            if proc.poll() is None:
+                continue
+            log.close()
+            running.remove(item)
+            res = _status(out / name)
+            if res is None:  # died before writing anything: record it
+                res = {"status": "failed", "error": f"process exited with code {proc.returncode}",
+                       "case": {"name": name}}
+                from fibrousx.results import write_json
+
+                write_json(out / name / "results.json", res)
+            done += 1
+            _progress(done, len(cases), name, res, t0)
+
+
+def _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm):
+    from fibrousx.run import run as run_case
+
+    k = max(1, min(ranks_per_case, comm.size))
+    groups = comm.size // k
+    color = min(comm.rank // k, groups - 1)
+    sub = comm.Split(color, comm.rank)
+    for i, (name, d) in enumerate(todo):
+        if i % groups != color:
+            continue
+        try:
+            run_case(Case.from_dict(d), out / name, comm=sub, fields=fields, quiet=True)
+        except Exception as exc:  # recorded in results.json by run(); the sweep goes on
+            if sub.rank == 0:
+                print(f"{name}: failed: {exc}", flush=True)
+        if sub.rank == 0:
+            print(f"{name}: {(_status(out / name) or {}).get('status')}", flush=True)
+    sub.Free()
+    comm.barrier()

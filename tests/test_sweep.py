@@ -1,0 +1,53 @@
+"""Sweeps: expansion, concurrent runs, failures recorded, resume, table."""
+
+import csv
+import json
+
+import pytest
+
+from fibrousx import sweep
+from fibrousx.case import CaseError
+
+BASE = {
+    "geometry": {"type": "CellInMatrix", "a": 1.0, "b": 1.0, "L": 8.0, "h_cell": 0.2, "growth": 0.4},
+    "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
+    "loading": {"strain": 0.2},
+    "solver": {"degree": 1},
+}
+
+
+def test_expand_grid_and_list():
+    cases = sweep.expand({"name": "s", "base": BASE, "grid": {"material.chi": [10.0, 50.0], "loading.strain": [0.1, 0.2]}})
+    assert [c[0] for c in cases] == ["chi=10_strain=0.1", "chi=10_strain=0.2", "chi=50_strain=0.1", "chi=50_strain=0.2"]
+    assert cases[1][2]["loading"]["strain"] == 0.2 and cases[1][2]["material"]["chi"] == 10.0
+    listed = sweep.expand({"base": BASE, "cases": [{"name": "soft", "material.chi": 1.0}]})
+    assert listed[0][0] == "soft" and listed[0][2]["material"]["chi"] == 1.0
+
+
+def test_expand_rejects_bad_studies():
+    with pytest.raises(CaseError, match="exactly one of"):
+        sweep.expand({"base": BASE})
+    with pytest.raises(CaseError, match="unknown key 'chii'"):
+        sweep.expand({"base": BASE, "grid": {"material.chii": [1.0]}})
+    with pytest.raises(CaseError, match="unknown key"):
+        sweep.expand({"base": BASE, "grid": {}, "extra": 1})
+
+
+def test_sweep_runs_records_failures_and_resumes(tmp_path):
+    study = {"name": "t", "base": BASE,
+             "cases": [{"name": "ok", "loading.strain": 0.2},
+                       {"name": "bad", "loading.strain": 0.9, "solver.min_increment": 0.3,
+                        "solver.petsc": {"snes_max_it": 2}}]}
+    rows = sweep.run(study, tmp_path, workers=2)
+    status = {r["case"]: r["status"] for r in rows}
+    assert status == {"ok": "converged", "bad": "failed"}
+    table = list(csv.DictReader(open(tmp_path / "table.csv")))
+    assert {r["case"] for r in table} == {"ok", "bad"}
+    ok = next(r for r in table if r["case"] == "ok")
+    assert float(ok["X_t_over_R"]) > 1.0 and float(ok["seconds"]) > 0
+    assert "load stepping stopped" in next(r for r in table if r["case"] == "bad")["error"]
+    # resume: finished cases are not run again
+    stamp = (tmp_path / "ok" / "results.json").stat().st_mtime_ns
+    sweep.run(study, tmp_path, workers=2)
+    assert (tmp_path / "ok" / "results.json").stat().st_mtime_ns == stamp
+    assert json.loads((tmp_path / "ok" / "results.json").read_text())["status"] == "converged"
