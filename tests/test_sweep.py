@@ -51,3 +51,18 @@ def test_sweep_runs_records_failures_and_resumes(tmp_path):
     sweep.run(study, tmp_path, workers=2)
     assert (tmp_path / "ok" / "results.json").stat().st_mtime_ns == stamp
     assert json.loads((tmp_path / "ok" / "results.json").read_text())["status"] == "converged"
+
+
+@pytest.mark.mpi
+def test_sweep_on_subcommunicators(tmp_path_factory):
+    """Under mpirun each rank (a sub-communicator of one) takes its share of
+    the cases; serially the same study runs in worker processes."""
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    out = comm.bcast(str(tmp_path_factory.mktemp("sweep")) if comm.rank == 0 else None, root=0)
+    study = {"name": "mpi", "base": BASE, "grid": {"material.chi": [10.0, 50.0]}}
+    rows = sweep.run(study, out, workers=2)
+    if comm.rank == 0:
+        assert [r["status"] for r in rows] == ["converged", "converged"]
+        assert float(rows[1]["X_c_over_R_z"]) > float(rows[0]["X_c_over_R_z"])  # stiffer fibres reach farther
