@@ -76,7 +76,7 @@ class Geometry:
             gmsh.model.addPhysicalGroup(self.dim - 1, ents, self.TAGS[name], name=name)
         gmsh.model.addPhysicalGroup(self.dim, volume, self.TAGS["matrix"], name="matrix")
 
-    def _classify(self, gmsh, tol=1e-8):
+    def _classify(self, gmsh):
         """Boundary entities of the model by their bounding boxes."""
         out = []
         for d, tag in gmsh.model.getEntities(self.dim - 1):
