@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-REPRODUCIBLE = ("fig1", "fig2", "fig3")
+REPRODUCIBLE = ("fig1", "fig2", "fig3", "fig5")
 
 
 def _parse_assignments(items, what):

@@ -89,3 +89,18 @@ def test_reproduce_fig3_quick(tmp_path):
     assert len(rows) == 9 and all(r["status"] == "converged" for r in rows)
     for name in ("fig3ad_aligned_regions.png", "fig3e_phase_diagram.png", "fig3f_contraction.png"):
         assert (tmp_path / "fig3" / name).stat().st_size > 10_000
+
+
+def test_reproduce_fig5_quick(tmp_path):
+    """Sec. 3.4: cells sense farther into fibrous gels than into linear or
+    strain-hardening ones, and deeper gels let them sense farther."""
+    p = run("reproduce", "fig5", "--quick", "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    res = json.loads((tmp_path / "fig5" / "results.json").read_text())
+    Xc = {k: np.array(v, dtype=float) for k, v in res["X_c_over_R"].items()}
+    assert not res["failed"]
+    assert np.all((Xc["linear"] > 1) & (Xc["linear"] < 3)) and np.all(Xc["neo-Hookean"] < Xc["linear"])
+    fib = np.where(np.isnan(Xc["fibrous"]), 10.0, Xc["fibrous"])  # nan: beyond the disc edge
+    assert np.all(fib > 2 * Xc["linear"]) and np.all(np.diff(fib) > 0)
+    for name in ("fig5g_surface_profiles.png", "fig5h_sensing_distance.png"):
+        assert (tmp_path / "fig5" / name).stat().st_size > 10_000

@@ -1,0 +1,68 @@
+"""Fig. 5: how deep a cell on a gel senses, on linear, neo-Hookean and
+fibrous substrates of thickness H.
+
+A circular cell of radius R on the top of a gel disc (radius L = 10R,
+thickness H from 2/3 R to 10/3 R) pulls its contact patch radially inwards,
+u_r = −0.2 r (NOTES 13); the bottom is clamped to glass, all other surfaces
+are free.  (g) u(X)/u0 on the surface; (h) the sensing distance X_c/R where
+it has decayed to 10 % (NOTES 11), against H/R.  The fibrous gel has
+λc = 1.02, χ = 50, m = 30; E_b = 1, ν = 0.3 for all.  Where u/u0 stays above
+0.1 out to the free edge r = L, X_c is reported as "> L" (nan in the table).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fibrousx import plotting, sweep
+from fibrousx.results import write_json
+
+BULK = {"E_b": 1.0, "nu": 0.3}
+MATERIALS = {
+    "linear": {"type": "LinearElastic", **BULK},
+    "neo-Hookean": {"type": "NeoHookean", **BULK},
+    "fibrous": {"type": "FibrousWang", **BULK, "chi": 50.0, "lambda_c": 1.02, "m": 30.0},
+}
+THICKNESS = {"quick": [2 / 3, 2.0, 10 / 3], "full": [2 / 3, 1.0, 4 / 3, 2.0, 8 / 3, 10 / 3]}
+MESH = {"quick": (0.05, 0.3), "full": (0.025, 0.15)}
+
+
+def study(quick):
+    h, growth = MESH["quick" if quick else "full"]
+    base = {"geometry": {"type": "Substrate", "R": 1.0, "H": 1.0, "L": 10.0, "h_cell": h, "growth": growth},
+            "material": MATERIALS["linear"], "loading": {"epsilon_a": 0.2, "epsilon_b": 0.0}}
+    cases = [{"name": f"{name}_H={H:.3g}", "material": mat, "geometry.H": H}
+             for name, mat in MATERIALS.items() for H in THICKNESS["quick" if quick else "full"]]
+    return {"name": "fig5", "base": base, "cases": cases}
+
+
+def run(out, quick=False) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = sweep.run(study(quick), out / "cases")
+    thickness = THICKNESS["quick" if quick else "full"]
+    import json
+
+    Xc = {name: [] for name in MATERIALS}
+    profiles = []
+    for r in rows:
+        name, H = r["case"].rsplit("_H=", 1)
+        res = json.loads((out / "cases" / r["case"] / "results.json").read_text())
+        xc = res.get("measures", {}).get("X_c_over_R", float("nan"))
+        Xc[name].append(float("nan") if xc is None else xc)
+        if np.isclose(float(H), [thickness[0], thickness[-1]], atol=5e-3).any():
+            p = res["measures"]["surface_profile"]
+            style = {"linear": "k", "neo-Hookean": "b", "fibrous": "r"}[name] + ("--" if float(H) < 1 else "-")
+            profiles.append((f"{name}, H = {float(H):.2g}R", np.array(p["X_over_R"]), np.array(p["u_over_u0"]), style))
+    plotting.stress_strain(out / "fig5g_surface_profiles.png", profiles, title="Fig. 5g", xlabel="X / R",
+                           ylabel="u(X) / u0")
+    plotting.stress_strain(out / "fig5h_sensing_distance.png",
+                           [(n, np.array(thickness), np.array(v), s + "o-")
+                            for (n, v), s in zip(Xc.items(), ("k", "b", "r"))],
+                           title="Fig. 5h (nan: beyond the disc edge)", xlabel="H / R", ylabel="X_c / R")
+    summary = {"H_over_R": thickness, "X_c_over_R": Xc,
+               "failed": [r["case"] for r in rows if r["status"] != "converged"]}
+    write_json(out / "results.json", {"study": "fig5", "quick": quick, **summary})
+    return summary
