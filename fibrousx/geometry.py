@@ -123,6 +123,10 @@ class CellInMatrix(Geometry):
     def R(self):
         return self.a ** (2 / 3) * self.b ** (1 / 3)
 
+    @property
+    def cell_centre(self):
+        return (0.0, self.z0) if self.dim == 2 else (0.0, 0.0, 0.0)
+
     def check(self):
         super().check()
         _positive(self, "a", "b", "L")
@@ -201,6 +205,16 @@ class CellInMatrix(Geometry):
         volume = [t for _, t in gmsh.model.getEntities(self.dim)]
         self._name_groups(gmsh, groups, volume)
 
+    def profile_lines(self) -> dict:
+        """Lines for displacement profiles: name → (start on the cell, unit
+        direction, length); the first is the main one."""
+        c = self.cell_centre
+        if self.dim == 2:
+            return {"z": ((0.0, c[1] + self.b), (0.0, 1.0), self.L - c[1] - self.b),
+                    "r": ((self.a, c[1]), (1.0, 0.0), self.L - self.a)}
+        return {"z": ((0.0, 0.0, self.b), (0.0, 0.0, 1.0), self.L - self.b),
+                "r": ((self.a, 0.0, 0.0), (1.0, 0.0, 0.0), self.L - self.a)}
+
     def default_boundaries(self) -> dict:
         """Outer boundaries: rollers (the paper's "symmetry"); a spherical
         outer boundary is fixed (a roller there is a fixed radial
@@ -229,6 +243,7 @@ class Substrate(Geometry):
 
     TAGS = {"matrix": 1, "cell": 1, "axis": 2, "bottom": 3, "side": 4, "free_top": 5}
     interface_components = (0,)  # the patch's radial displacement only
+    cell_centre = (0.0, 0.0)
 
     def check(self):
         super().check()
@@ -250,6 +265,9 @@ class Substrate(Geometry):
         self._name_groups(gmsh, {"bottom": [bottom], "side": [side], "free_top": [free_top], "cell": [cell],
                                  "axis": [axis]}, [surf])
 
+    def profile_lines(self) -> dict:
+        return {"surface": ((self.R, 0.0), (1.0, 0.0), self.L - self.R)}
+
     def default_boundaries(self) -> dict:
         """Bottom clamped to the glass, all other surfaces traction-free."""
         return {"bottom": "fixed", "side": "free", "free_top": "free"}
@@ -258,4 +276,80 @@ class Substrate(Geometry):
         return ("cell", "axis", "bottom", "side", "free_top")
 
 
-GEOMETRIES = {cls.__name__: cls for cls in (CellInMatrix, Substrate)}
+@dataclass(frozen=True, kw_only=True)
+class SubstratePair(Geometry):
+    """Two circular cell patches of radius R, centre distance d, on the top
+    surface z = 0 of a gel slab of thickness H (3D; Fig. 6d–e).  A quarter
+    model: x = 0 is the mid-plane between the cells and y = 0 the plane
+    through both centres (both symmetry planes); the slab extends to x = Lx,
+    y = Ly.  The patch at (d/2, 0, 0) pulls in-plane towards its centre."""
+
+    R: float = 1.0
+    d: float = 10.0
+    H: float = 2.0
+    Lx: float = 15.0
+    Ly: float = 10.0
+
+    dim = 3
+    axisymmetric = False
+    TAGS = {"matrix": 1, "cell": 1, "sym_x": 2, "sym_y": 3, "side_x": 4, "side_y": 5, "bottom": 6, "free_top": 7}
+    interface_components = (0, 1)
+
+    @property
+    def cell_centre(self):
+        return (self.d / 2, 0.0, 0.0)
+
+    def check(self):
+        super().check()
+        _positive(self, "R", "d", "H", "Lx", "Ly")
+        if self.d <= 2 * self.R:
+            raise GeometryError(f"SubstratePair: cells overlap: d = {self.d:g} <= 2R = {2 * self.R:g}")
+        if self.d / 2 + self.R >= self.Lx or self.R >= self.Ly:
+            raise GeometryError(f"SubstratePair: the patches do not fit on the slab (Lx = {self.Lx:g}, Ly = {self.Ly:g})")
+        if self.h_cell > min(self.R, self.H) / 2:
+            raise GeometryError(f"SubstratePair: h_cell = {self.h_cell:g} is too coarse for R = {self.R:g}, H = {self.H:g}")
+
+    def build(self, gmsh):
+        occ = gmsh.model.occ
+        box = occ.addBox(0, 0, -self.H, self.Lx, self.Ly, self.H)
+        disk = occ.addDisk(self.d / 2, 0, 0, self.R, self.R)
+        top = occ.addRectangle(0, 0, 0, self.Lx, self.Ly)
+        half = occ.intersect([(2, disk)], [(2, top)])[0]
+        occ.fragment([(3, box)], half)
+        occ.synchronize()
+        eps = 1e-6 * self.Lx
+        groups = {k: [] for k in ("cell", "sym_x", "sym_y", "side_x", "side_y", "bottom", "free_top")}
+        for tag, (x0, y0, z0, x1, y1, z1) in self._classify(gmsh):
+            if x1 < eps:
+                groups["sym_x"].append(tag)
+            elif y1 < eps:
+                groups["sym_y"].append(tag)
+            elif x0 > self.Lx - eps:
+                groups["side_x"].append(tag)
+            elif y0 > self.Ly - eps:
+                groups["side_y"].append(tag)
+            elif z1 < -self.H + eps:
+                groups["bottom"].append(tag)
+            elif x1 - x0 < 2 * self.R + eps and y1 < self.R + eps:
+                groups["cell"].append(tag)
+            else:
+                groups["free_top"].append(tag)
+        self._size_field(gmsh, groups["cell"], 2)
+        self._name_groups(gmsh, groups, [t for _, t in gmsh.model.getEntities(3)])
+
+    def profile_lines(self) -> dict:
+        """On the surface through both centres: towards the other cell (to
+        the mid-plane) and away from it."""
+        xc = self.d / 2
+        return {"between": ((xc - self.R, 0.0, 0.0), (-1.0, 0.0, 0.0), xc - self.R),
+                "outside": ((xc + self.R, 0.0, 0.0), (1.0, 0.0, 0.0), self.Lx - xc - self.R)}
+
+    def default_boundaries(self) -> dict:
+        """Bottom clamped, the outer sides and the rest of the top free."""
+        return {"bottom": "fixed", "side_x": "free", "side_y": "free", "free_top": "free"}
+
+    def boundary_names(self):
+        return ("cell", "sym_x", "sym_y", "side_x", "side_y", "bottom", "free_top")
+
+
+GEOMETRIES = {cls.__name__: cls for cls in (CellInMatrix, Substrate, SubstratePair)}

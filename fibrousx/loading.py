@@ -60,10 +60,9 @@ class Contraction:
         c = self.volume_contraction
         return (1 - (1 - self.epsilon_b) / (1 - self.epsilon_a)) / c if c else 0.0
 
-    def displacement(self, x, centre_z=0.0, dim=3, scale=1.0):
-        """The interface displacement at points x (shape (gdim, N)) as a list
-        of components; ``dim`` = 2 for axisymmetric (r, z)."""
-        s = -scale
-        if dim == 2:
-            return [s * self.epsilon_a * x[0], s * self.epsilon_b * (x[1] - centre_z)]
-        return [s * self.epsilon_a * x[0], s * self.epsilon_a * x[1], s * self.epsilon_b * (x[2] - centre_z)]
+    def displacement(self, x, centre):
+        """The interface displacement at points x (shape (gdim, N)) about the
+        cell centre (gdim,), as a list of components; the last coordinate is
+        the long axis (z, or z of the axisymmetric (r, z) plane)."""
+        strains = [self.epsilon_a] * (len(centre) - 1) + [self.epsilon_b]
+        return [-e * (xi - c) for e, xi, c in zip(strains, x, centre)]

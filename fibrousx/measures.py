@@ -71,19 +71,22 @@ def kinematics(problem):
 def axis_points(problem, axis, X):
     """Reference points at distance X from the cell centre along ``axis``
     ('r' / 'x': the equator; 'z': the long axis)."""
-    gdim = problem.mesh.mesh.geometry.dim
-    zc = problem.cell_centre_z
-    pts = np.zeros((len(X), gdim))
-    if axis in ("r", "x"):
-        pts[:, 0] = X
-        pts[:, gdim - 1] = zc if gdim == 2 else 0.0
-        if gdim == 3:
-            pts[:, 2] = zc
-    elif axis == "z":
-        pts[:, gdim - 1] = zc + X
-    else:
+    centre = np.asarray(problem.cell_centre, dtype=float)
+    if axis not in ("r", "x", "z"):
         raise ValueError(f"axis must be 'r' or 'z', got {axis!r}")
-    return pts
+    direction = np.zeros(len(centre))
+    direction[0 if axis in ("r", "x") else -1] = 1.0
+    return centre + np.outer(X, direction)
+
+
+def line_profile(problem, name, samples=200):
+    """Distances X from the cell centre along a profile line of the geometry
+    and the displacement component along the line there."""
+    start, direction, length = (np.asarray(v, dtype=float) for v in problem.geometry.profile_lines()[name])
+    s = length * np.linspace(0, 1, samples) ** 2 * (1 - 1e-9)  # dense near the cell
+    pts = start + np.outer(s, direction)
+    u = point_values(problem.u, pts) @ direction
+    return np.linalg.norm(start - np.asarray(problem.cell_centre)) + s, u
 
 
 def displacement_profile(problem, axis, X):
@@ -169,9 +172,7 @@ def aligned_region(problem, lambda_c):
             _, labels = connected_components(adjacency, directed=False)
             keep = np.isin(labels, np.unique(labels[touching[idx]]))
             chosen = idx[keep]
-            centre = np.zeros(mid.shape[1])
-            centre[-1] = problem.cell_centre_z
-            dist = np.linalg.norm(mid[chosen] - centre, axis=1)
+            dist = np.linalg.norm(mid[chosen] - np.asarray(problem.cell_centre), axis=1)
             R = problem.geometry.R
             result["max"] = float(dist.max() / R) if len(chosen) else 0.0
             result["cells"] = int(len(chosen))
@@ -185,7 +186,7 @@ def long_axis_reach(problem, lambda_c, samples=2000):
     """Distance X_t/R along the long (z) axis from the cell to where λ_max
     first drops below λc."""
     geo = problem.geometry
-    z_max = geo.L - problem.cell_centre_z
+    z_max = geo.L - problem.cell_centre[-1]
     X = np.linspace(geo.b, z_max, samples)
     X[0] += 1e-9 * geo.L
     X[-1] -= 1e-9 * geo.L

@@ -28,11 +28,12 @@ BOUNDARY_KINDS = ("fixed", "roller", "free")
 #: Normal displacement component of each named plane boundary.
 NORMAL_COMPONENT = {
     2: {"axis": 0, "axis_top": 0, "sym_z": 1, "outer_r": 0, "outer_z": 1, "side": 0, "bottom": 1, "free_top": 1},
-    3: {"axis": 0, "sym_y": 1, "sym_z": 2, "outer_r": 0, "outer_y": 1, "outer_z": 2},
+    3: {"axis": 0, "sym_y": 1, "sym_z": 2, "outer_r": 0, "outer_y": 1, "outer_z": 2,
+        "sym_x": 0, "side_x": 0, "side_y": 1, "bottom": 2, "free_top": 2},
 }
 
 #: Boundaries whose condition is fixed by the model (axis, symmetry planes).
-IMPOSED = {"axis": "roller", "axis_top": "roller", "sym_y": "roller", "sym_z": "roller"}
+IMPOSED = {"axis": "roller", "axis_top": "roller", "sym_x": "roller", "sym_y": "roller", "sym_z": "roller"}
 
 
 class BoundaryError(ValueError):
@@ -80,15 +81,15 @@ class CellProblem:
                                    linear=getattr(material, "linear", False), options=petsc_options)
 
     @property
-    def cell_centre_z(self):
-        return getattr(self.geometry, "z0", 0.0)
+    def cell_centre(self):
+        return self.geometry.cell_centre
 
     def _interface_bc(self, fdim, facets):
         """Dirichlet conditions of the cell interface (all components, or
         only the radial one on a substrate)."""
         gdim = self.mesh.mesh.geometry.dim
         components = self.geometry.interface_components
-        values = lambda x: np.array(self.contraction.displacement(x[:gdim], self.cell_centre_z, dim=gdim))  # noqa: E731
+        values = lambda x: np.array(self.contraction.displacement(x[:gdim], self.cell_centre))  # noqa: E731
         if components is None:
             g = dolfinx.fem.Function(self.V)
             g.interpolate(values)

@@ -44,34 +44,24 @@ class Log:
             self.fh.close()
 
 
-def profile_distances(geometry, axis, samples=200):
-    """Reference distances from the cell edge to the outer boundary along an axis."""
-    start = geometry.a if axis == "r" else geometry.b
-    stop = geometry.L - (getattr(geometry, "z0", 0.0) if axis == "z" else 0.0)
-    return start * (stop / start) ** np.linspace(0, 1, samples) * (1 - 1e-9 * np.linspace(0, 1, samples))
-
-
 def measure(case, problem) -> dict:
-    """All measures of a converged state (NOTES 10–12), normalised by R."""
+    """All measures of a converged state (NOTES 10–12), normalised by R:
+    profiles u/u0 along the geometry's profile lines and their sensing
+    distances X_c (the first line's is ``X_c_over_R``), F(X) for spheres,
+    the aligned region's reach X_t."""
     geo = problem.geometry
     out = {}
-    if type(geo).__name__ == "Substrate":
-        X = geo.R * (geo.L / geo.R) ** np.linspace(0, 1, 200) * (1 - 1e-9 * np.linspace(0, 1, 200))
-        pts = np.column_stack([X, np.zeros_like(X)])
-        u = measures.point_values(problem.u, pts)[:, 0]
-        out["surface_profile"] = {"X_over_R": X / geo.R, "u_over_u0": u / u[0]}
-        out["X_c_over_R"] = measures.sensing_distance(X, u) / geo.R
-    else:
-        for axis in ("r", "z"):
-            X = profile_distances(geo, axis)
-            u = measures.displacement_profile(problem, axis, X)
-            out[f"profile_{axis}"] = {"X_over_R": X / geo.R, "u_over_u0": u / u[0]}
-            out[f"X_c_over_R_{axis}"] = measures.sensing_distance(X, u) / geo.R
-        if geo.a == geo.b:
-            X = profile_distances(geo, "r")
-            F = measures.force_profile(problem, X)
-            out["force_profile"] = {"X_over_R": X / geo.R, "F_over_F0": F / F[0], "F0": F[0],
-                                    "measure": "4 pi X^2 P_RR (nominal stress, reference sphere)"}
+    for i, name in enumerate(geo.profile_lines()):
+        X, u = measures.line_profile(problem, name)
+        out[f"profile_{name}"] = {"X_over_R": X / geo.R, "u_over_u0": u / u[0]}
+        out[f"X_c_over_R_{name}"] = measures.sensing_distance(X, u) / geo.R
+        if i == 0:
+            out["X_c_over_R"] = out[f"X_c_over_R_{name}"]
+    if getattr(geo, "a", None) is not None and geo.a == geo.b:
+        X = out["profile_r"]["X_over_R"] * geo.R
+        F = measures.force_profile(problem, X)
+        out["force_profile"] = {"X_over_R": X / geo.R, "F_over_F0": F / F[0], "F0": F[0],
+                                "measure": "4 pi X^2 P_RR (nominal stress, reference sphere)"}
     if case.lambda_c is not None:
         reach = measures.aligned_region(problem, case.lambda_c)
         out["X_t_over_R"] = reach["max"]

@@ -35,9 +35,6 @@ from pathlib import Path
 from fibrousx.case import Case, CaseError
 from fibrousx.results import atomic_write_text
 
-MEASURES = ("X_t_over_R", "X_t_over_R_long_axis", "X_c_over_R", "X_c_over_R_r", "X_c_over_R_z", "aligned_cells")
-
-
 def _set(d, dotted, value):
     keys = dotted.split(".")
     for k in keys[:-1]:
@@ -101,9 +98,9 @@ def _status(case_dir: Path):
 def _row(name, overrides, res):
     m = res.get("measures", {}) if res else {}
     row = {"case": name, **overrides}
-    for k in MEASURES:
-        v = m.get(k)
-        row[k] = "" if v is None or (isinstance(v, float) and math.isnan(v)) else v
+    for k, v in m.items():  # the scalar measures (profiles stay in results.json)
+        if isinstance(v, (int, float)):
+            row[k] = "" if isinstance(v, float) and math.isnan(v) else v
     row.update(status=res.get("status", "missing") if res else "missing",
                seconds=round(res.get("seconds", 0.0), 2) if res else "",
                newton_iterations=res.get("newton_iterations", "") if res else "",

@@ -75,11 +75,38 @@ def test_fibrous_substrate_senses_farther_than_linear(tmp_path):
                               "m": 30.0}, 10 / 3), tmp_path / "fib", fields=False, quiet=True)
     assert lin["status"] == fib["status"] == "converged"
     xl, xf = lin["measures"]["X_c_over_R"], fib["measures"]["X_c_over_R"]
-    prof = np.array(lin["measures"]["surface_profile"]["u_over_u0"])
+    prof = np.array(lin["measures"]["profile_surface"]["u_over_u0"])
     assert prof[0] == pytest.approx(1.0) and abs(prof[-1]) < 0.05  # clamped far away
     print(f"X_c/R: linear {xl:.3f}, fibrous {xf:.3f} (nan: beyond the disc edge L = 10R)")
     assert 1.0 < xl < 3.0
     assert np.isnan(xf) or xf > 2 * xl
-    at3 = [np.interp(3.0, r["measures"]["surface_profile"]["X_over_R"], r["measures"]["surface_profile"]["u_over_u0"])
+    at3 = [np.interp(3.0, r["measures"]["profile_surface"]["X_over_R"], r["measures"]["profile_surface"]["u_over_u0"])
            for r in (lin, fib)]
     assert at3[1] > 3 * at3[0]
+
+
+def test_two_cell_patches_on_a_substrate(tmp_path):
+    """Fig. 6d–e geometry (3D quarter model): between two patches 10R apart
+    the fibrous gel carries the displacement farther than the neo-Hookean one,
+    and the largest stretch points along the line between the cells there."""
+    reach = {}
+    for mat in ({"type": "NeoHookean", "E_b": 1.0, "nu": 0.3},
+                {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0}):
+        case = Case.from_dict({
+            "geometry": {"type": "SubstratePair", "R": 1.0, "d": 10.0, "H": 2.0, "Lx": 12.0, "Ly": 6.0,
+                         "h_cell": 0.25, "growth": 0.3, "h_max": 2.0},
+            "material": mat, "loading": {"epsilon_a": 0.2, "epsilon_b": 0.0}, "solver": {"degree": 1}})
+        res = run(case, tmp_path / mat["type"], quiet=True, fields=False)
+        assert res["status"] == "converged"
+        prof = res["measures"]["profile_between"]
+        reach[mat["type"]] = np.interp(4.0, prof["X_over_R"], prof["u_over_u0"])
+    assert reach["FibrousWang"] > 3 * reach["NeoHookean"], reach
+
+
+def test_substrate_pair_geometry_errors():
+    from fibrousx.geometry import GeometryError, SubstratePair
+
+    with pytest.raises(GeometryError, match="cells overlap"):
+        SubstratePair(d=1.5)
+    with pytest.raises(GeometryError, match="do not fit"):
+        SubstratePair(d=10.0, Lx=5.5)

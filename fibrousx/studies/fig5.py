@@ -53,7 +53,7 @@ def run(out, quick=False) -> dict:
         xc = res.get("measures", {}).get("X_c_over_R", float("nan"))
         Xc[name].append(float("nan") if xc is None else xc)
         if np.isclose(float(H), [thickness[0], thickness[-1]], atol=5e-3).any():
-            p = res["measures"]["surface_profile"]
+            p = res["measures"]["profile_surface"]
             style = {"linear": "k", "neo-Hookean": "b", "fibrous": "r"}[name] + ("--" if float(H) < 1 else "-")
             profiles.append((f"{name}, H = {float(H):.2g}R", np.array(p["X_over_R"]), np.array(p["u_over_u0"]), style))
     plotting.stress_strain(out / "fig5g_surface_profiles.png", profiles, title="Fig. 5g", xlabel="X / R",
