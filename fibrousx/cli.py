@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-REPRODUCIBLE = ("fig1", "fig2", "fig3", "fig5")
+REPRODUCIBLE = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
 
 
 def _parse_assignments(items, what):
@@ -119,6 +119,19 @@ def cmd_reproduce(args):
         summary = importlib.import_module(f"fibrousx.studies.{target}").run(out, quick=args.quick)
         print(f"{target}: wrote {out}")
         print(json.dumps(summary, indent=1, default=str)[:2000])
+    if args.target in ("all", "main"):
+        from fibrousx import report
+
+        print(f"report: wrote {report.write(args.out)} and report.html")
+
+
+def cmd_report(args):
+    from fibrousx import report
+
+    try:
+        print(f"wrote {report.write(args.dir)}")
+    except FileNotFoundError as exc:
+        raise SystemExit(f"fibrousx report: {exc}") from None
 
 
 def build_parser():
@@ -163,7 +176,11 @@ def build_parser():
     w.add_argument("--fields", action="store_true", help="also write each case's ParaView files")
     w.set_defaults(func=cmd_sweep)
 
-    r = sub.add_parser("reproduce", help="reproduce a figure of the paper")
+    t = sub.add_parser("report", help="the paper's headline numbers beside ours (Markdown and HTML)")
+    t.add_argument("dir", nargs="?", default="output", help="folder of a reproduction (default output)")
+    t.set_defaults(func=cmd_report)
+
+    r = sub.add_parser("reproduce", help="reproduce a figure of the paper (all: every figure and the report)")
     r.add_argument("target", choices=(*REPRODUCIBLE, "all", "main"))
     r.add_argument("--out", default="output")
     r.add_argument("--quick", action="store_true", help="coarse meshes: minutes instead of the full resolution")

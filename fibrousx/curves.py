@@ -60,6 +60,10 @@ def uniaxial(material, strain, rtol=1e-12, max_iter=50) -> Curve:
         # Keep the stretches positive: at most halve them in one step.
         limit = np.max(np.maximum(-dt / t, 0), axis=1, keepdims=True)
         t = t + dt / np.maximum(1, 2 * limit)
+        if not np.all(np.isfinite(t)):
+            bad = strain[~np.all(np.isfinite(t), axis=1)]
+            raise NewtonFailure(f"uniaxial: the lateral stretch diverged at strain {bad.min():g} "
+                                "(the stress overflows; try a smaller strain range)")
     else:
         raise NewtonFailure(f"uniaxial: lateral stretch did not converge in {max_iter} iterations "
                             f"(max residual {np.abs(r).max():.3g})")

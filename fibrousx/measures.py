@@ -182,6 +182,13 @@ def aligned_region(problem, lambda_c):
     return result
 
 
+def principal_at(problem, points):
+    """Principal stretches (descending) and the reference direction N of the
+    largest one, at reference points (N, gdim)."""
+    Cf = _tensor_field(problem, kinematics(problem).C, "C")
+    return principal_state(point_values(Cf, np.asarray(points, dtype=float)).reshape(-1, 3, 3))
+
+
 def long_axis_reach(problem, lambda_c, samples=2000):
     """Distance X_t/R along the long (z) axis from the cell to where λ_max
     first drops below λc."""
@@ -190,8 +197,7 @@ def long_axis_reach(problem, lambda_c, samples=2000):
     X = np.linspace(geo.b, z_max, samples)
     X[0] += 1e-9 * geo.L
     X[-1] -= 1e-9 * geo.L
-    Cf = _tensor_field(problem, kinematics(problem).C, "C")
-    lam, _ = principal_state(point_values(Cf, axis_points(problem, "z", X)).reshape(-1, 3, 3))
+    lam, _ = principal_at(problem, axis_points(problem, "z", X))
     below = np.flatnonzero(lam[:, 0] < lambda_c)
     if len(below) == 0:
         return float(X[-1] / geo.R)

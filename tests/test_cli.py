@@ -51,7 +51,7 @@ def test_fit_bad_csv_is_reported(tmp_path):
     assert p.returncode != 0 and "row 2: non-numeric" in p.stderr and "Traceback" not in p.stderr
 
 
-def test_reproduce_fig1(tmp_path):
+def test_reproduce_fig1_alone(tmp_path):
     p = run("reproduce", "fig1", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     res = json.loads((tmp_path / "fig1" / "results.json").read_text())
@@ -61,46 +61,72 @@ def test_reproduce_fig1(tmp_path):
         assert (tmp_path / "fig1" / name).is_file()
 
 
-def test_reproduce_fig2_quick(tmp_path):
-    p = run("reproduce", "fig2", "--quick", "--out", str(tmp_path))
-    assert p.returncode == 0, p.stderr
-    res = json.loads((tmp_path / "fig2" / "results.json").read_text())
+@pytest.fixture(scope="module")
+def quick_reproduction(tmp_path_factory):
+    """`fibrousx reproduce all --quick` once: every study and the report."""
+    out = tmp_path_factory.mktemp("reproduction")
+    p = run("reproduce", "all", "--quick", "--out", str(out))
+    assert p.returncode == 0, p.stderr[-3000:]
+    return out
+
+
+def test_fig2_fibrous_matrix_carries_displacement_far(quick_reproduction):
+    res = json.loads((quick_reproduction / "fig2" / "results.json").read_text())
     cases = res["cases"]
     assert set(cases) == {"linear", "neo-Hookean", "fibrous m=0", "fibrous m=0, fixed", "fibrous m=30"}
     for name, c in cases.items():
         assert all(np.isfinite(v) for v in c["u_over_u0_at"].values()), name
-    # the fibrous matrix carries the displacement much farther (Fig. 2a)
     assert cases["fibrous m=0"]["range_10_percent_over_R"] > 2 * cases["linear"]["range_10_percent_over_R"]
+    assert cases["fibrous m=0"]["range_1_percent_over_R"] > 20  # "more than 20x the radius"
+    assert cases["linear"]["u_over_u0_at"]["2R"] == pytest.approx(0.25, rel=0.02)  # u ∝ 1/X² (Lamé)
     for name in ("fig2a_displacement.png", "fig2b_force.png", "fig2cf_contours.png"):
-        assert (tmp_path / "fig2" / name).stat().st_size > 10_000
-    assert (tmp_path / "fig2" / "fibrous_m30" / "displacement.bp").exists()
+        assert (quick_reproduction / "fig2" / name).stat().st_size > 10_000
+    assert (quick_reproduction / "fig2" / "fibrous_m30" / "displacement.bp").exists()
 
 
-def test_reproduce_fig3_quick(tmp_path):
-    """Shape and polarisation extend the aligned region (Fig. 3e)."""
-    p = run("reproduce", "fig3", "--quick", "--out", str(tmp_path))
-    assert p.returncode == 0, p.stderr
-    res = json.loads((tmp_path / "fig3" / "results.json").read_text())
+def test_fig3_shape_and_polarisation_extend_the_aligned_region(quick_reproduction):
+    res = json.loads((quick_reproduction / "fig3" / "results.json").read_text())
     table = np.array(res["phase_diagram"]["X_t_over_R"])
     assert table.shape == (3, 3) and np.all(np.isfinite(table)) and not res["failed"]
     assert table[0, 0] < table[0, -1] and table[0, 0] < table[-1, 0]  # each anisotropy helps
     assert table[-1, -1] > 3 * table[0, 0]  # and most when combined
-    rows = list(csv.DictReader(open(tmp_path / "fig3" / "fig3e" / "table.csv")))
+    rows = list(csv.DictReader(open(quick_reproduction / "fig3" / "fig3e" / "table.csv")))
     assert len(rows) == 9 and all(r["status"] == "converged" for r in rows)
     for name in ("fig3ad_aligned_regions.png", "fig3e_phase_diagram.png", "fig3f_contraction.png"):
-        assert (tmp_path / "fig3" / name).stat().st_size > 10_000
+        assert (quick_reproduction / "fig3" / name).stat().st_size > 10_000
 
 
-def test_reproduce_fig5_quick(tmp_path):
+def test_fig4_matrix_parameters(quick_reproduction):
+    r = json.loads((quick_reproduction / "fig4" / "results.json").read_text())["X_t_over_R_at_55_percent"]
+    ref = r["λc = 1.04, χ = 50, m = 30"]
+    assert r["λc = 1.02"] > ref > r["χ = 10"] and ref > r["m = 0"]
+
+
+def test_fig5_fibrous_substrates_sense_farther(quick_reproduction):
     """Sec. 3.4: cells sense farther into fibrous gels than into linear or
     strain-hardening ones, and deeper gels let them sense farther."""
-    p = run("reproduce", "fig5", "--quick", "--out", str(tmp_path))
-    assert p.returncode == 0, p.stderr
-    res = json.loads((tmp_path / "fig5" / "results.json").read_text())
+    res = json.loads((quick_reproduction / "fig5" / "results.json").read_text())
     Xc = {k: np.array(v, dtype=float) for k, v in res["X_c_over_R"].items()}
     assert not res["failed"]
     assert np.all((Xc["linear"] > 1) & (Xc["linear"] < 3)) and np.all(Xc["neo-Hookean"] < Xc["linear"])
     fib = np.where(np.isnan(Xc["fibrous"]), 10.0, Xc["fibrous"])  # nan: beyond the disc edge
     assert np.all(fib > 2 * Xc["linear"]) and np.all(np.diff(fib) > 0)
-    for name in ("fig5g_surface_profiles.png", "fig5h_sensing_distance.png"):
-        assert (tmp_path / "fig5" / name).stat().st_size > 10_000
+
+
+def test_fig6_and_fig7(quick_reproduction):
+    c = json.loads((quick_reproduction / "fig6" / "results.json").read_text())["cases"]
+    for where in ("matrix", "substrate"):
+        assert c[f"{where}, fibrous"]["strain_midway"] > 5 * c[f"{where}, neo-Hookean"]["strain_midway"]
+        assert c[f"{where}, fibrous"]["aligned_fraction"] > 0.9
+        assert c[f"{where}, fibrous"]["mean_abs_cos_fibre_line"] > 0.95  # a fibre line joins the cells
+    f7 = json.loads((quick_reproduction / "fig7" / "results.json").read_text())
+    assert f7["matrix_range_10_percent_over_R"] > 8
+
+
+def test_report_table_is_complete_and_finite(quick_reproduction):
+    text = (quick_reproduction / "report.md").read_text()
+    rows = [ln for ln in text.splitlines() if ln.startswith("| ") and not ln.startswith(("| Fig.", "| ---"))]
+    assert {r.split("|")[1].strip() for r in rows} == {"2a", "3e", "4", "5g", "5h", "6", "7"}
+    assert "nan" not in text.lower().replace("beyond the domain", "")
+    html_page = (quick_reproduction / "report.html").read_text()
+    assert html_page.count("data:image/png;base64") >= 10

@@ -39,42 +39,41 @@ def base(quick, contraction=0.55, beta=0.0, alpha=0.0):
 
 
 def aligned_field(problem):
-    """Cell midpoints, triangles and λ_max per cell (for the contours)."""
-    C, mid = measures.cell_states(problem)
+    """Vertex coordinates, triangles and λ_max per cell (for the contours)."""
+    C, _ = measures.cell_states(problem)
     lam, _ = measures.principal_state(C)
     mesh = problem.mesh.mesh
-    x = mesh.geometry.x[:, :2]
-    n = len(lam)
-    tris = mesh.geometry.dofmap[:n, :3]
-    return x, tris, lam[:, 0]
+    return mesh.geometry.x[:, :2], mesh.geometry.dofmap[: len(lam), :3], lam[:, 0]
 
 
-def contours(out, quick):
-    """(a–d): λ_max in the aligned region for the four corner cases."""
+def aligned_contours(out, panels, path, extent=L):
+    """Run each (title, case dict) and draw its aligned region λ_max ≥ λc
+    (the case's λc) coloured by λ_max from 1.04 to 1.1 as in the paper
+    (white elsewhere); returns X_t/R per panel."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import matplotlib.tri as mtri
 
-    fig, axes = plt.subplots(1, 4, figsize=(13, 3.6), dpi=120)
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.3 * len(panels), 3.6), dpi=120, squeeze=False)
     reach = {}
-    for ax, (alpha, beta) in zip(axes, CORNERS):
-        name = f"contour_alpha={alpha:.3g}_beta={beta:g}"
+    for ax, (title, d) in zip(axes[0], panels):
         got = {}
-        res = run_case(Case.from_dict({**base(quick, beta=beta, alpha=alpha), "name": name}), out / name,
-                       quiet=True, on_converged=lambda p, r: got.update(field=aligned_field(p)))
+        case = Case.from_dict(d)
+        lambda_c = case.lambda_c
+        res = run_case(case, out / d["name"], quiet=True,
+                       on_converged=lambda p, r: got.update(field=aligned_field(p)))
         x, tris, lam = got["field"]
-        masked = np.ma.masked_less(lam, MATRIX["lambda_c"])
         t = mtri.Triangulation(x[:, 0], x[:, 1], tris)
-        pc = ax.tripcolor(t, facecolors=np.ma.filled(np.clip(masked, 1.04, 1.1), np.nan), cmap="jet",
-                          vmin=1.04, vmax=1.1)
-        ax.set(xlim=(0, L), ylim=(0, L), aspect="equal", xlabel="r / R",
-               title=f"α = {alpha:.2g}, β = {beta:g}\nX_t = {res['measures']['X_t_over_R']:.1f}R")
-        reach[f"alpha={alpha:.3g}, beta={beta:g}"] = res["measures"]["X_t_over_R"]
-    axes[0].set_ylabel("z / R")
-    fig.colorbar(pc, ax=axes.tolist(), shrink=0.8, label="largest principal stretch (aligned region)")
-    fig.savefig(out / "fig3ad_aligned_regions.png")
+        values = np.where(lam >= lambda_c, np.clip(lam, 1.04, 1.1), np.nan)
+        pc = ax.tripcolor(t, facecolors=values, cmap="jet", vmin=1.04, vmax=1.1)
+        reach[title] = res["measures"]["X_t_over_R"]
+        ax.set(xlim=(0, extent), ylim=(0, extent), aspect="equal", xlabel="r / R")
+        ax.set_title(f"{title}\nX_t = {reach[title]:.1f}R", fontsize=9)
+    axes[0][0].set_ylabel("z / R")
+    fig.colorbar(pc, ax=axes[0].tolist(), shrink=0.8, label="largest principal stretch (aligned region)")
+    fig.savefig(path)
     plt.close(fig)
     return reach
 
@@ -83,7 +82,9 @@ def run(out, quick=False) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     grid = GRID["quick" if quick else "full"]
-    reach = contours(out, quick)
+    reach = aligned_contours(
+        out, [(f"α = {a:.2g}, β = {b:g}", {**base(quick, beta=b, alpha=a), "name": f"contour_alpha={a:.3g}_beta={b:g}"})
+              for a, b in CORNERS], out / "fig3ad_aligned_regions.png")
     phase = sweep.run({"name": "fig3e", "base": base(quick),
                        "grid": {"geometry.alpha": grid["alpha"], "loading.beta": grid["beta"]}}, out / "fig3e")
     curves = sweep.run({"name": "fig3f", "base": base(quick),
@@ -123,20 +124,22 @@ def _plot_phase(path, grid, table):
     plt.close(fig)
 
 
-def _plot_curves(path, rows):
+def _plot_curves(path, rows, groups=None, title="Fig. 3f"):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if groups is None:  # the four corner cases of Fig. 3
+        groups = {f"α = {a:.2g}, β = {b:g}": (lambda r, a=a, b=b: abs(float(r["geometry.alpha"]) - a) < 1e-9
+                                             and float(r["loading.beta"]) == b) for a, b in CORNERS}
     fig, ax = plt.subplots(figsize=(5, 3.8), dpi=120)
-    for alpha, beta in CORNERS:
+    for label, member in groups.items():
         pts = sorted((float(r["loading.volume_contraction"]), float(r["X_t_over_R"])) for r in rows
-                     if r["status"] == "converged" and abs(float(r["geometry.alpha"]) - alpha) < 1e-9
-                     and float(r["loading.beta"]) == beta)
+                     if r["status"] == "converged" and member(r))
         if pts:
-            ax.plot(*zip(*pts), "o-", label=f"α = {alpha:.2g}, β = {beta:g}")
-    ax.set(xlabel="volume contraction", ylabel="X_t / R", title="Fig. 3f")
+            ax.plot(*zip(*pts), "o-", label=label)
+    ax.set(xlabel="volume contraction", ylabel="X_t / R", title=title)
     ax.grid(alpha=0.3)
     ax.legend(frameon=False, fontsize=8)
     fig.tight_layout()
