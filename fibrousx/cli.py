@@ -96,7 +96,7 @@ def cmd_sweep(args):
     from fibrousx.case import CaseError
 
     try:
-        study = sweep.load(args.study)
+        study = sweep.load(args.study, quick=args.quick)
         settings = study.get("sweep", {})
         rows = sweep.run(study, Path(args.out) if args.out else Path("output") / study["name"],
                          workers=args.workers or settings.get("workers", 2),
@@ -174,6 +174,7 @@ def build_parser():
     w.add_argument("--workers", type=int, help="concurrent cases on this machine (default 2)")
     w.add_argument("--ranks-per-case", type=int, help="under mpirun: ranks of each case's sub-communicator")
     w.add_argument("--fields", action="store_true", help="also write each case's ParaView files")
+    w.add_argument("--quick", action="store_true", help="apply the study's [quick] overrides")
     w.set_defaults(func=cmd_sweep)
 
     t = sub.add_parser("report", help="the paper's headline numbers beside ours (Markdown and HTML)")

@@ -59,3 +59,45 @@ def contours(path, panels, extent, levels=None, label="", cmap="jet"):
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def _display():
+    """pyvista off-screen needs an X display with Debian's VTK: start Xvfb
+    (package xvfb) when there is none."""
+    import atexit
+    import os
+    import shutil
+    import subprocess
+    import time
+
+    if os.environ.get("DISPLAY"):
+        return
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        raise RuntimeError("pyvista needs an X display; install the xvfb package")
+    display = f":{100 + os.getpid() % 800}"
+    proc = subprocess.Popen([xvfb, display, "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    atexit.register(proc.terminate)
+    os.environ["DISPLAY"] = display
+    time.sleep(1.0)
+
+
+def pyvista_scalar(path, V1, values, title, clim=(0.0, 1.0), extent=20.0):
+    """Render nodal ``values`` of a P1 space ``V1`` on [0, extent]² (the
+    (r, z) plane) with pyvista off-screen."""
+    import dolfinx.plot
+    import pyvista
+
+    _display()
+    cells, types, x = dolfinx.plot.vtk_mesh(V1)
+    grid = pyvista.UnstructuredGrid(cells, types, x)
+    grid.point_data[title] = values
+    grid = grid.clip_box((0, extent, 0, extent, -1, 1), invert=False)
+    plotter = pyvista.Plotter(off_screen=True, window_size=(900, 800))
+    plotter.add_mesh(grid, scalars=title, cmap="jet", clim=clim, show_edges=False)
+    plotter.view_xy()
+    plotter.reset_camera()
+    plotter.screenshot(str(path))
+    plotter.close()
+    return path

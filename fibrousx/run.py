@@ -130,7 +130,8 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
         def report(step):
             results["steps"].append(step.__dict__)
             state = "converged" if step.converged else f"diverged (SNES reason {step.reason}), cutting back"
-            log(f"[{case.name}] load {step.load:6.3f} (increment {step.increment:.3g}): {state} "
+            bar = "#" * int(20 * step.load) if step.converged else ""
+            log(f"[{case.name}] [{bar:<20s}] load {step.load:6.3f} (increment {step.increment:.3g}): {state} "
                 f"in {step.iterations} Newton iterations, {step.seconds:.2f} s")
 
         problem.solve(report=report, **case.stepping)

@@ -10,7 +10,8 @@ overrides of dotted case keys::
     "geometry.alpha" = [0.0, 0.4, 0.6667]
     "loading.beta" = [0.0, 1.0]
 
-or ``[[cases]]`` tables of overrides.  Each case runs in ``OUT/<case>/``;
+and/or ``[[cases]]`` tables of overrides (each combined with every grid
+point), and a ``[quick]`` table of overrides for ``--quick``.  Each case runs in ``OUT/<case>/``;
 a case whose results.json exists (converged or failed) is skipped, so an
 interrupted sweep resumes where it stopped (results are written
 atomically).  A failed case is recorded with its error and the sweep goes
@@ -48,32 +49,54 @@ def _label(overrides):
 
 
 def expand(study: dict) -> list[tuple[str, dict, dict]]:
-    """(case name, overrides, case dict) for every case of a study."""
-    unknown = set(study) - {"name", "base", "grid", "cases", "sweep"}
+    """(case name, overrides, case dict) for every case of a study: each
+    entry of ``cases`` (or the base alone) combined with every point of
+    ``grid`` (or none)."""
+    unknown = set(study) - {"name", "base", "grid", "cases", "sweep", "quick"}
     if unknown:
-        raise CaseError(f"study: unknown key(s) {', '.join(sorted(unknown))}; allowed: name, base, grid, cases, sweep")
+        raise CaseError(f"study: unknown key(s) {', '.join(sorted(unknown))}; "
+                        "allowed: name, base, grid, cases, sweep, quick")
     if "base" not in study:
         raise CaseError("study: missing [base] case")
-    if ("grid" in study) == ("cases" in study):
-        raise CaseError("study: give exactly one of [grid] or [[cases]]")
-    if "grid" in study:
-        keys = list(study["grid"])
-        combos = [dict(zip(keys, values)) for values in itertools.product(*(study["grid"][k] for k in keys))]
-    else:
-        combos = [dict(c) for c in study["cases"]]
+    if "grid" not in study and "cases" not in study:
+        raise CaseError("study: give a [grid], [[cases]] or both")
+    grid = study.get("grid", {})
+    keys = list(grid)
+    points = [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))] or [{}]
     out = []
-    for overrides in combos:
-        d = copy.deepcopy(study["base"])
-        for k, v in overrides.items():
-            _set(d, k, v)
-        name = overrides.pop("name", None) or _label(overrides)
-        d["name"] = name
-        Case.from_dict(d)  # validate every case before anything runs
-        out.append((name, overrides, d))
+    for entry in study.get("cases", [{}]):
+        entry = dict(entry)
+        prefix = entry.pop("name", None)
+        for point in points:
+            overrides = {**entry, **point}
+            d = copy.deepcopy(study["base"])
+            for k, v in overrides.items():
+                _set(d, k, v)
+            name = "_".join(x for x in (prefix, _label(point) if point else None) if x) or _label(overrides)
+            d["name"] = name
+            Case.from_dict(d)  # validate every case before anything runs
+            out.append((name, overrides, d))
+    names = [n for n, _, _ in out]
+    if len(set(names)) != len(names):
+        raise CaseError("study: two cases have the same name; give each entry of [[cases]] a name")
     return out
 
 
-def load(path) -> dict:
+def apply_quick(study: dict) -> dict:
+    """The study with its ``[quick]`` overrides: dotted base keys, and a
+    replacement ``grid`` or ``cases``."""
+    quick = dict(study.get("quick", {}))
+    study = copy.deepcopy({k: v for k, v in study.items() if k != "quick"})
+    for key in ("grid", "cases"):
+        if key in quick:
+            study[key] = quick.pop(key)
+    for k, v in quick.items():
+        _set(study["base"], k, v)
+    return study
+
+
+def load(path, quick=False) -> dict:
+    """A study from TOML (with its [quick] variant if ``quick``)."""
     path = Path(path)
     try:
         study = tomllib.loads(path.read_text())
@@ -82,7 +105,7 @@ def load(path) -> dict:
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(f"{path}: {exc}") from None
     study.setdefault("name", path.stem)
-    return study
+    return apply_quick(study) if quick else study
 
 
 def _status(case_dir: Path):

@@ -22,10 +22,16 @@ def test_expand_grid_and_list():
     assert cases[1][2]["loading"]["strain"] == 0.2 and cases[1][2]["material"]["chi"] == 10.0
     listed = sweep.expand({"base": BASE, "cases": [{"name": "soft", "material.chi": 1.0}]})
     assert listed[0][0] == "soft" and listed[0][2]["material"]["chi"] == 1.0
+    both = sweep.expand({"base": BASE, "cases": [{"name": "soft", "material.chi": 1.0}, {"name": "stiff"}],
+                         "grid": {"loading.strain": [0.1, 0.2]}})
+    assert [c[0] for c in both] == ["soft_strain=0.1", "soft_strain=0.2", "stiff_strain=0.1", "stiff_strain=0.2"]
+    quick = sweep.apply_quick({"base": BASE, "grid": {"loading.strain": [0.1, 0.2, 0.3]},
+                               "quick": {"geometry.h_cell": 0.4, "grid": {"loading.strain": [0.2]}}})
+    assert quick["base"]["geometry"]["h_cell"] == 0.4 and quick["grid"] == {"loading.strain": [0.2]}
 
 
 def test_expand_rejects_bad_studies():
-    with pytest.raises(CaseError, match="exactly one of"):
+    with pytest.raises(CaseError, match="give a \\[grid\\], \\[\\[cases\\]\\] or both"):
         sweep.expand({"base": BASE})
     with pytest.raises(CaseError, match="unknown key 'chii'"):
         sweep.expand({"base": BASE, "grid": {"material.chii": [1.0]}})

@@ -75,6 +75,23 @@ def radial_displacement_field(problem):
             np.concatenate([p[1] for p in parts]))
 
 
+def render_pyvista(problem, path):
+    """Fig. 2f with pyvista (off-screen): u·X/|X| / u(R) near the cell."""
+    import dolfinx.fem
+
+    V1 = dolfinx.fem.functionspace(problem.mesh.mesh, ("Lagrange", 1, (2,)))
+    u1 = dolfinx.fem.Function(V1)
+    u1.interpolate(problem.u)
+    x = V1.tabulate_dof_coordinates()[:, :2]
+    u = u1.x.array.reshape(-1, 2)
+    ur = np.einsum("ij,ij->i", x, u) / np.maximum(np.linalg.norm(x, axis=1), 1e-300) / -CONTRACTION
+    scalar = dolfinx.fem.functionspace(problem.mesh.mesh, ("Lagrange", 1))
+    try:
+        plotting.pyvista_scalar(path, scalar, ur, "u(X)/u(R)")
+    except Exception as exc:  # the matplotlib contours stand in
+        print(f"fig2: pyvista rendering skipped: {exc}", flush=True)
+
+
 def decay_range(X, u, level):
     """Largest X/R where u/u0 still exceeds ``level``."""
     above = np.flatnonzero(np.asarray(u) >= level)
@@ -90,6 +107,8 @@ def run(out, quick=False) -> dict:
 
         def keep(problem, res, name=name):
             fields[name] = radial_displacement_field(problem)
+            if name == "fibrous m=30" and problem.mesh.mesh.comm.size == 1:
+                render_pyvista(problem, out / "fig2f_pyvista.png")
 
         results[name] = run_case(c, out / c.name, on_converged=keep)
         if results[name]["status"] != "converged":

@@ -5,13 +5,16 @@ Prolate spheroids of size R (α = 1 − a/b) contract by 55 % of their volume
 (β = 0 isotropic, β = 1 along the long axis only) in a fibrous matrix
 (λc = 1.04, χ = 50, m = 30) of size L = 20R with rollers on all boundaries.
 (a–d) the aligned region λ_max ≥ λc for α ∈ {0, 2/3} × β ∈ {0, 1};
-(e) X_t/R over α × β; (f) X_t/R against the volume contraction.
+(e) X_t/R over α × β; (f) X_t/R against the volume contraction.  The sweeps are the shipped
+study files ``fig3e.toml`` and ``fig3f.toml`` (``fibrousx sweep`` runs them
+or a variant of them).
 X_t is the largest distance from the cell centre reached by the aligned
 region touching the cell (NOTES 10), from cell midpoints.
 """
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -21,21 +24,21 @@ from fibrousx.case import Case
 from fibrousx.results import write_json
 from fibrousx.run import run as run_case
 
-MATRIX = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0}
+HERE = Path(__file__).parent
 L = 20.0
-GRID = {
-    "quick": {"alpha": [0.0, 1 / 3, 2 / 3], "beta": [0.0, 0.5, 1.0], "contraction": [0.15, 0.35, 0.55]},
-    "full": {"alpha": [0.0, 0.2, 0.4, 0.6, 2 / 3, 0.8], "beta": [0.0, 0.2, 0.4, 0.6, 0.8, 1.0],
-             "contraction": [0.1, 0.2, 0.3, 0.4, 0.5, 0.55, 0.6]},
-}
-MESH = {"quick": (0.1, 0.25), "full": (0.05, 0.1)}
 CORNERS = [(0.0, 0.0), (0.0, 1.0), (2 / 3, 0.0), (2 / 3, 1.0)]
 
 
-def base(quick, contraction=0.55, beta=0.0, alpha=0.0):
-    h, growth = MESH["quick" if quick else "full"]
-    return {"geometry": {"type": "CellInMatrix", "R": 1.0, "alpha": alpha, "L": L, "h_cell": h, "growth": growth},
-            "material": dict(MATRIX), "loading": {"volume_contraction": contraction, "beta": beta}}
+def study(name, quick):
+    """A shipped study file of this folder (its [quick] variant if asked)."""
+    return sweep.load(HERE / f"{name}.toml", quick=quick)
+
+
+def corner_case(quick, alpha, beta):
+    d = copy.deepcopy(study("fig3e", quick)["base"])
+    d["geometry"]["alpha"], d["loading"]["beta"] = alpha, beta
+    d["name"] = f"contour_alpha={alpha:.3g}_beta={beta:g}"
+    return d
 
 
 def aligned_field(problem):
@@ -81,15 +84,12 @@ def aligned_contours(out, panels, path, extent=L):
 def run(out, quick=False) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    grid = GRID["quick" if quick else "full"]
-    reach = aligned_contours(
-        out, [(f"α = {a:.2g}, β = {b:g}", {**base(quick, beta=b, alpha=a), "name": f"contour_alpha={a:.3g}_beta={b:g}"})
-              for a, b in CORNERS], out / "fig3ad_aligned_regions.png")
-    phase = sweep.run({"name": "fig3e", "base": base(quick),
-                       "grid": {"geometry.alpha": grid["alpha"], "loading.beta": grid["beta"]}}, out / "fig3e")
-    curves = sweep.run({"name": "fig3f", "base": base(quick),
-                        "cases": [{"geometry.alpha": a, "loading.beta": b, "loading.volume_contraction": c}
-                                  for a, b in CORNERS for c in grid["contraction"]]}, out / "fig3f")
+    reach = aligned_contours(out, [(f"α = {a:.2g}, β = {b:g}", corner_case(quick, a, b)) for a, b in CORNERS],
+                             out / "fig3ad_aligned_regions.png")
+    phase_study = study("fig3e", quick)
+    phase = sweep.run(phase_study, out / "fig3e")
+    curves = sweep.run(study("fig3f", quick), out / "fig3f")
+    grid = {"alpha": phase_study["grid"]["geometry.alpha"], "beta": phase_study["grid"]["loading.beta"]}
     table = np.full((len(grid["alpha"]), len(grid["beta"])), np.nan)
     for r in phase:
         if r["status"] == "converged":
@@ -98,8 +98,7 @@ def run(out, quick=False) -> dict:
             table[i, j] = float(r["X_t_over_R"])
     _plot_phase(out / "fig3e_phase_diagram.png", grid, table)
     _plot_curves(out / "fig3f_contraction.png", curves)
-    summary = {"X_t_over_R_corners": reach, "phase_diagram": {"alpha": grid["alpha"], "beta": grid["beta"],
-                                                             "X_t_over_R": table},
+    summary = {"X_t_over_R_corners": reach, "phase_diagram": {**grid, "X_t_over_R": table},
                "range": [float(np.nanmin(table)), float(np.nanmax(table))],
                "failed": [r["case"] for r in phase + curves if r["status"] != "converged"]}
     write_json(out / "results.json", {"study": "fig3", "quick": quick, **summary})

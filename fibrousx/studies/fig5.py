@@ -12,6 +12,7 @@ it has decayed to 10 % (NOTES 11), against H/R.  The fibrous gel has
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -19,36 +20,25 @@ import numpy as np
 from fibrousx import plotting, sweep
 from fibrousx.results import write_json
 
-BULK = {"E_b": 1.0, "nu": 0.3}
-MATERIALS = {
-    "linear": {"type": "LinearElastic", **BULK},
-    "neo-Hookean": {"type": "NeoHookean", **BULK},
-    "fibrous": {"type": "FibrousWang", **BULK, "chi": 50.0, "lambda_c": 1.02, "m": 30.0},
-}
-THICKNESS = {"quick": [2 / 3, 2.0, 10 / 3], "full": [2 / 3, 1.0, 4 / 3, 2.0, 8 / 3, 10 / 3]}
-MESH = {"quick": (0.05, 0.3), "full": (0.025, 0.15)}
+MATERIALS = ("linear", "neo-Hookean", "fibrous")
 
 
 def study(quick):
-    h, growth = MESH["quick" if quick else "full"]
-    base = {"geometry": {"type": "Substrate", "R": 1.0, "H": 1.0, "L": 10.0, "h_cell": h, "growth": growth},
-            "material": MATERIALS["linear"], "loading": {"epsilon_a": 0.2, "epsilon_b": 0.0}}
-    cases = [{"name": f"{name}_H={H:.3g}", "material": mat, "geometry.H": H}
-             for name, mat in MATERIALS.items() for H in THICKNESS["quick" if quick else "full"]]
-    return {"name": "fig5", "base": base, "cases": cases}
+    """The shipped study file ``fig5.toml``."""
+    return sweep.load(Path(__file__).with_name("fig5.toml"), quick=quick)
 
 
 def run(out, quick=False) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = sweep.run(study(quick), out / "cases")
-    thickness = THICKNESS["quick" if quick else "full"]
-    import json
+    s = study(quick)
+    rows = sweep.run(s, out / "cases")
+    thickness = s["grid"]["geometry.H"]
 
     Xc = {name: [] for name in MATERIALS}
     profiles = []
     for r in rows:
-        name, H = r["case"].rsplit("_H=", 1)
+        name, H = r["case"].split("_H=", 1)
         res = json.loads((out / "cases" / r["case"] / "results.json").read_text())
         xc = res.get("measures", {}).get("X_c_over_R", float("nan"))
         Xc[name].append(float("nan") if xc is None else xc)

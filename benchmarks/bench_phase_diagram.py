@@ -1,0 +1,41 @@
+"""Wall time of the full-resolution Fig. 3e phase diagram (6 × 6 cases).
+
+    stack/run python3 benchmarks/bench_phase_diagram.py [--workers 2] [--quick]
+
+Runs the shipped study file fig3e.toml into a fresh temporary folder (so
+nothing is resumed) and prints each case's time and Newton iterations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from fibrousx import sweep
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--quick", action="store_true")
+    args = p.parse_args()
+    import fibrousx.studies
+
+    study = sweep.load(Path(fibrousx.studies.__file__).with_name("fig3e.toml"), quick=args.quick)
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        rows = sweep.run(study, out, workers=args.workers)
+        wall = time.perf_counter() - t0
+    print(f"\n{'case':28s} {'status':10s} {'DOFs':>7s} {'Newton':>7s} {'seconds':>8s} {'X_t/R':>7s}")
+    for r in rows:
+        print(f"{r['case']:28s} {r['status']:10s} {r['dofs']:>7} {r['newton_iterations']:>7} {r['seconds']:>8} "
+              f"{float(r['X_t_over_R']):7.2f}")
+    print(f"\n{len(rows)} cases, {args.workers} workers: wall time {wall:.0f} s; "
+          f"sum of case times {sum(float(r['seconds']) for r in rows):.0f} s; "
+          f"Newton iterations {sum(int(r['newton_iterations']) for r in rows)}")
+
+
+if __name__ == "__main__":
+    main()
