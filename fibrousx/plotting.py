@@ -41,20 +41,24 @@ def log_profiles(path, series, xlabel, ylabel, title="", ylim=None):
     return path
 
 
-def contours(path, panels, extent, levels=None, label="", cmap="jet"):
+def contours(path, panels, extent, levels=None, label="", cmap="jet", ylim=None, ylabel="z / R"):
     """Filled contours of nodal fields on triangulations, one panel each:
-    panels = [(title, points (N, 2), triangles (M, 3), values (N,))]."""
+    panels = [(title, points (N, 2), triangles (M, 3), values (N,))];
+    x from 0 to ``extent``, y over ``ylim`` (default the same)."""
     import matplotlib.tri as mtri
     import numpy as np
 
     levels = np.linspace(0, 1, 21) if levels is None else levels
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.2), dpi=120, squeeze=False)
+    ylim = (0, extent) if ylim is None else ylim
+    height = 3.2 * max(0.35, (ylim[1] - ylim[0]) / extent)
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), height + 0.8), dpi=120, squeeze=False)
     for i, (ax, (title, pts, tris, values)) in enumerate(zip(axes[0], panels)):
         t = mtri.Triangulation(pts[:, 0], pts[:, 1], tris)
         cs = ax.tricontourf(t, np.clip(values, levels[0], levels[-1]), levels=levels, cmap=cmap)
-        ax.set(xlim=(0, extent), ylim=(0, extent), aspect="equal", title=title, xlabel="r / R")
+        ax.set(xlim=(0, extent), ylim=ylim, aspect="equal", xlabel="r / R")
+        ax.set_title(title, fontsize=9)
         if i == 0:
-            ax.set_ylabel("z / R")
+            ax.set_ylabel(ylabel)
     fig.colorbar(cs, ax=axes[0].tolist(), shrink=0.8, label=label)
     fig.savefig(path)
     plt.close(fig)

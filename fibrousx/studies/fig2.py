@@ -54,8 +54,9 @@ def case(name, material, outer, quick):
     })
 
 
-def radial_displacement_field(problem):
-    """Nodal (r, z), triangles and u·X/|X| / u0 (P1 interpolant), gathered."""
+def radial_displacement_field(problem, centre=(0.0, 0.0), u0=-CONTRACTION, radial_only=False):
+    """Nodal (r, z), triangles and u·X/|X| / u0 (or u_r / u0 with
+    ``radial_only``) of the P1 interpolant, gathered on rank 0."""
     import dolfinx.fem
 
     mesh = problem.mesh.mesh
@@ -64,10 +65,11 @@ def radial_displacement_field(problem):
     u1.interpolate(problem.u)
     x = V1.tabulate_dof_coordinates()[:, :2]
     u = u1.x.array.reshape(-1, 2)
-    ur = np.einsum("ij,ij->i", x, u) / np.maximum(np.linalg.norm(x, axis=1), 1e-300)
+    rel = x - np.asarray(centre)
+    ur = u[:, 0] if radial_only else np.einsum("ij,ij->i", rel, u) / np.maximum(np.linalg.norm(rel, axis=1), 1e-300)
     n = mesh.topology.index_map(2).size_local
     tris = V1.dofmap.list[:n]
-    parts = mesh.comm.gather((x, ur / -CONTRACTION, tris), root=0)
+    parts = mesh.comm.gather((x, ur / u0, tris), root=0)
     if mesh.comm.rank:
         return None
     offsets = np.cumsum([0] + [len(p[0]) for p in parts])

@@ -18,7 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from fibrousx import plotting, sweep
+from fibrousx.case import Case
 from fibrousx.results import write_json
+from fibrousx.run import run as run_case
+from fibrousx.studies.fig2 import radial_displacement_field
 
 MATERIALS = ("linear", "neo-Hookean", "fibrous")
 
@@ -28,10 +31,26 @@ def study(quick):
     return sweep.load(Path(__file__).with_name("fig5.toml"), quick=quick)
 
 
+def contour_panels(out, s):
+    """(a–f): u_r/u0 in the (r, z) section, thinnest and thickest gel."""
+    panels = []
+    H = s["grid"]["geometry.H"]
+    for thickness in (H[0], H[-1]):
+        for name, _, d in sweep.expand({**s, "grid": {"geometry.H": [thickness]}}):
+            d = {**d, "name": f"contour_{name}"}
+            got = {}
+            run_case(Case.from_dict(d), out / d["name"], quiet=True, fields=False, on_converged=lambda p, r: got.update(
+                f=radial_displacement_field(p, u0=-d["loading"]["epsilon_a"] * d["geometry"]["R"], radial_only=True)))
+            panels.append((f"{name.split('_H=')[0]}, H = {thickness:.2g}R", *got["f"]))
+    plotting.contours(out / "fig5af_contours.png", panels[:3], extent=6.0, ylim=(-H[0], 0), label="u(X) / u0")
+    plotting.contours(out / "fig5df_contours.png", panels[3:], extent=6.0, ylim=(-H[-1], 0), label="u(X) / u0")
+
+
 def run(out, quick=False) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     s = study(quick)
+    contour_panels(out, s)
     rows = sweep.run(s, out / "cases")
     thickness = s["grid"]["geometry.H"]
 

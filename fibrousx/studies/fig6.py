@@ -69,6 +69,38 @@ def _strain_field(problem):
     return mesh.geometry.x[:, :2], mesh.geometry.dofmap[: len(lam), :3], lam[:, 0] - 1, mid, N[:, :2]
 
 
+def surface_field(problem, nx=97, ny=49):
+    """λ_max − 1 and the fibre direction on the top surface (a grid of points
+    just below z = 0), for Fig. 6d–e."""
+    g = problem.geometry
+    x, y = np.meshgrid(np.linspace(0, g.Lx, nx), np.linspace(0, g.Ly, ny))
+    pts = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, -1e-6 * g.H)])
+    lam, N = measures.principal_at(problem, pts)
+    return x, y, (lam[:, 0] - 1).reshape(x.shape), N[:, :2].reshape(*x.shape, 2)
+
+
+def _plot_surfaces(path, fields):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(fields), 1, figsize=(7, 2.6 * len(fields)), dpi=120, squeeze=False)
+    for ax, (title, (x, y, strain, N)) in zip(axes[:, 0], fields.items()):
+        cs = ax.contourf(x, y, np.clip(strain, 0.04, 0.1), levels=np.linspace(0.04, 0.1, 13), cmap="jet")
+        aligned = strain >= LAMBDA_C - 1
+        ax.contourf(x, y, aligned.astype(float), levels=[-0.5, 0.5], colors=["0.85"])
+        step = (slice(None, None, 4), slice(None, None, 4))
+        mask = aligned[step]
+        ax.quiver(x[step][mask], y[step][mask], N[step][..., 0][mask], N[step][..., 1][mask], color="r",
+                  headwidth=0, headlength=0, headaxislength=0, pivot="middle", scale=25)
+        ax.set(aspect="equal", title=title, ylabel="y / R")
+    axes[-1, 0].set_xlabel("x / R (mid-plane between the cells at 0)")
+    fig.colorbar(cs, ax=axes[:, 0].tolist(), shrink=0.8, label="largest principal strain")
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def _plot(path, fields):
     import matplotlib
 
@@ -94,7 +126,7 @@ def _plot(path, fields):
 def run(out, quick=False) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary, fields = {}, {}
+    summary, fields, surfaces = {}, {}, {}
     for name in MATERIALS:
         got = {}
         case = matrix_case(name, name, quick)
@@ -104,8 +136,10 @@ def run(out, quick=False) -> dict:
         fields[name] = got["field"]
         case = substrate_case(name, name, quick)
         res = run_case(case, out / case.name, on_converged=lambda p, r: got.update(
-            line=line_between(p, (D / 2 - 1.0, 0.0, 0.0), (0.0, 0.0, 0.0))))
+            line=line_between(p, (D / 2 - 1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), surface=surface_field(p)))
+        surfaces[f"{name} substrate (grey: not aligned)"] = got["surface"]
         summary[f"substrate, {name}"] = {**got["line"], "X_c_over_R_between": res["measures"]["X_c_over_R_between"]}
     _plot(out / "fig6ac_matrix_pairs.png", fields)
+    _plot_surfaces(out / "fig6de_substrate_pairs.png", surfaces)
     write_json(out / "results.json", {"study": "fig6", "quick": quick, "d_over_R": D, "cases": summary})
     return summary
