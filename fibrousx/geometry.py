@@ -92,7 +92,8 @@ class CellInMatrix(Geometry):
     cylinder when revolved), or with ``outer = "sphere"`` the quarter annulus
     R_cell ≤ ρ ≤ L (a spherical shell; needs a = b); z = 0 is a symmetry plane.
     ``dim = 3``: the octant [0, L]³ (or of the ball ρ ≤ L) with symmetry
-    planes x, y, z = 0.
+    planes x, y, z = 0, or with ``symmetric = False`` the full box [−L, L]³
+    around the whole cell, for cases without symmetry.
     ``z0 > 0`` (axisymmetric) puts the cell centre on the axis at z0, the plane
     z = 0 being the mid-plane to a mirror cell: a pair of cells at centre
     distance 2 z0 (Fig. 6a–c).
@@ -104,6 +105,7 @@ class CellInMatrix(Geometry):
     z0: float = 0.0
     outer: str = "box"
     dim: int = 2
+    symmetric: bool = True
 
     TAGS = {"matrix": 1, "cell": 1, "axis": 2, "sym_z": 3, "outer_r": 4, "outer_z": 5,
             "sym_y": 6, "outer_y": 7, "outer": 8, "axis_top": 9}
@@ -137,6 +139,8 @@ class CellInMatrix(Geometry):
             raise GeometryError(f"{name}: outer = {self.outer!r} must be 'box' or 'sphere'")
         if self.outer == "sphere" and (self.a != self.b or self.z0):
             raise GeometryError(f"{name}: outer = 'sphere' needs a spherical cell (a = b) at the origin")
+        if not self.symmetric and (self.dim != 3 or self.outer != "box"):
+            raise GeometryError(f"{name}: symmetric = False is the full 3D box (dim = 3, outer = 'box')")
         if self.z0 < 0 or (self.z0 and self.dim != 2):
             raise GeometryError(f"{name}: z0 = {self.z0!r} must be >= 0 (and only for dim = 2)")
         if self.z0 and self.z0 <= self.b:
@@ -158,6 +162,11 @@ class CellInMatrix(Geometry):
             cav = occ.addDisk(0, self.z0, 0, 1, 1)
             occ.dilate([(2, cav)], 0, self.z0, 0, self.a, self.b, 1)
             occ.cut([(2, domain)], [(2, cav)])
+        elif not self.symmetric:
+            domain = occ.addBox(-L, -L, -L, 2 * L, 2 * L, 2 * L)
+            cav = occ.addSphere(0, 0, 0, 1)
+            occ.dilate([(3, cav)], 0, 0, 0, self.a, self.a, self.b)
+            occ.cut([(3, domain)], [(3, cav)])
         else:
             domain = occ.addBox(0, 0, 0, L, L, L)
             if self.outer == "sphere":
@@ -168,8 +177,13 @@ class CellInMatrix(Geometry):
             occ.cut([(3, domain)], [(3, cav)])
         occ.synchronize()
         groups = {k: [] for k in ("cell", "axis", "sym_z", "outer_r", "outer_z", "sym_y", "outer_y", "outer", "axis_top")}
-        eps = 1e-6 * L
+        eps = 1e-4 * L  # OCC bounding boxes are loose by ~1e-6 L
         for tag, (x0, y0, z0, x1, y1, z1) in self._classify(gmsh):
+            if not self.symmetric:
+                faces = {"outer_r": (x0, x1), "outer_y": (y0, y1), "outer_z": (z0, z1)}
+                face = [n for n, (lo, hi) in faces.items() if lo > L - eps or hi < -L + eps]
+                groups[face[0] if face else "cell"].append(tag)
+                continue
             if self.dim == 2:
                 if x1 < eps:
                     groups["axis_top" if self.z0 and y0 > self.z0 else "axis"].append(tag)
@@ -200,7 +214,7 @@ class CellInMatrix(Geometry):
                     groups["outer"].append(tag)
                 else:
                     groups["cell"].append(tag)
-        groups = {k: v for k, v in groups.items() if v or k in ("cell", "axis", "sym_z")}
+        groups = {k: v for k, v in groups.items() if v or k in (("cell",) if not self.symmetric else ("cell", "axis", "sym_z"))}
         self._size_field(gmsh, groups["cell"], self.dim - 1)
         volume = [t for _, t in gmsh.model.getEntities(self.dim)]
         self._name_groups(gmsh, groups, volume)
@@ -224,6 +238,8 @@ class CellInMatrix(Geometry):
         return {n: "roller" for n in (("outer_r", "outer_y", "outer_z") if self.dim == 3 else ("outer_r", "outer_z"))}
 
     def boundary_names(self):
+        if not self.symmetric:
+            return ("cell", "outer_r", "outer_y", "outer_z")
         if self.dim == 3:
             outer = ("outer",) if self.outer == "sphere" else ("outer_r", "outer_y", "outer_z")
             return ("cell", "axis", "sym_y", "sym_z", *outer)
@@ -317,7 +333,7 @@ class SubstratePair(Geometry):
         half = occ.intersect([(2, disk)], [(2, top)])[0]
         occ.fragment([(3, box)], half)
         occ.synchronize()
-        eps = 1e-6 * self.Lx
+        eps = 1e-4 * self.Lx  # OCC bounding boxes are loose by ~1e-6 L
         groups = {k: [] for k in ("cell", "sym_x", "sym_y", "side_x", "side_y", "bottom", "free_top")}
         for tag, (x0, y0, z0, x1, y1, z1) in self._classify(gmsh):
             if x1 < eps:

@@ -184,3 +184,19 @@ def test_shell_profile_boundary_values():
     """The shell profile of App. C is 1 at the cell and 0 at L."""
     assert shell_profile([1.0, 50.0], 1.3, 50.0) == pytest.approx([1.0, 0.0], abs=1e-12)
     assert math.isclose(decay_exponent(50.0), 1.0378, rel_tol=1e-4)
+
+
+@pytest.mark.slow
+def test_full_box_gives_the_octant_solution():
+    """The full 3D box (no symmetry planes) and the octant model of the same
+    spheroid agree along the axes (rollers outside; P2 on coarse meshes)."""
+    profiles = []
+    for symmetric in (True, False):
+        geo = CellInMatrix(a=0.8, b=1.5, L=5.0, dim=3, symmetric=symmetric, h_cell=0.3, growth=0.4, h_max=1.0, order=2)
+        p = CellProblem(geo, FibrousWang(**FINITE), Contraction(0.1, 0.2), degree=2)
+        p.solve()
+        profiles.append([measures.displacement_profile(p, axis, np.linspace(1.6, 4.5, 12)) for axis in ("r", "z")])
+    octant, full = np.array(profiles[0]), np.array(profiles[1])
+    diff = np.abs(full - octant).max() / np.abs(octant).max()
+    print(f"full box vs octant: {diff:.2e}")
+    assert diff < 0.01
