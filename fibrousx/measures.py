@@ -13,7 +13,6 @@ import dolfinx
 import dolfinx.fem
 import dolfinx.geometry
 import numpy as np
-import ufl
 from mpi4py import MPI
 
 from fibrousx import compat
