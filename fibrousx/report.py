@@ -28,6 +28,13 @@ def _fmt(x, digits=3):
     return f"{x:.{digits}g}"
 
 
+def _differs(ours, paper):
+    """'+12 % against the paper' (empty where ours is undefined)."""
+    if ours is None or (isinstance(ours, float) and math.isnan(ours)):
+        return ""
+    return f"{100 * (ours / paper - 1):+.0f} % against the paper"
+
+
 def _row(figure, claim, paper, ours, note=""):
     return {"figure": figure, "claim": claim, "paper": paper, "fibrousx": ours, "note": note}
 
@@ -66,7 +73,7 @@ def headline_rows(d: Path) -> list[dict]:
                 "X_t beyond L = 20R means the aligned " "region reaches the outer boundary (box corners lie at 28R)",
             )
         )
-        rows.append(_row("3e", "X_t/R at α = 2/3, β = 1", "≈ 20", _fmt(corner), ""))
+        rows.append(_row("3e", "X_t/R at α = 2/3, β = 1", "≈ 20", _fmt(corner), _differs(corner, 20.0)))
     f4 = _load(d, "fig4")
     if f4:
         r = f4["X_t_over_R_at_55_percent"]
@@ -92,7 +99,9 @@ def headline_rows(d: Path) -> list[dict]:
                 f"{', '.join(_fmt(v) for v in xc['neo-Hookean'])} (H/R = "
                 f"{', '.join(_fmt(h) for h in H)})",
                 "on thick fibrous gels u/u0 stays above 0.1 out to the free edge r = 10R, so "
-                "X_c exceeds the disc; the paper's 8R may reflect a different lateral condition",
+                "X_c exceeds the disc; the paper's 8R may reflect a different lateral condition, "
+                "patch condition (we leave u_z free) or λt reading (we use 0.25(λc − 1)); "
+                f"neo-Hookean at the thickest gel: {_differs(xc['neo-Hookean'][-1], 1.8)}",
             )
         )
         rows.append(
@@ -101,7 +110,8 @@ def headline_rows(d: Path) -> list[dict]:
                 "thickness sensing, fibrous vs strain-hardening (thinnest gel)",
                 "3.5 vs 1.8",
                 f"{_fmt(xc['fibrous'][0])} vs {_fmt(xc['neo-Hookean'][0])}",
-                "H = 2/3 R",
+                f"H = 2/3 R; fibrous {_differs(xc['fibrous'][0], 3.5)}, "
+                f"neo-Hookean {_differs(xc['neo-Hookean'][0], 1.8)}",
             )
         )
     f6 = _load(d, "fig6")
