@@ -110,9 +110,16 @@ class Case:
         solver = dict(d.get("solver", {}))
         _unknown("solver", solver, SOLVER_KEYS)
         degree = solver.pop("degree", 2)
+        petsc = solver.pop("petsc", {})
+        steps = {"initial_increment": 0.25, "min_increment": 1e-3, "max_increment": 0.5, **solver}
+        for key, value in steps.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 1:
+                raise CaseError(f"[solver]: {key} = {value!r} must be a number in (0, 1]")
+        if not steps["min_increment"] <= steps["initial_increment"]:
+            raise CaseError(f"[solver]: min_increment = {steps['min_increment']!r} exceeds "
+                            f"initial_increment = {steps['initial_increment']!r}")
         if degree not in (1, 2):
             raise CaseError(f"[solver]: degree = {degree!r}; allowed: 1, 2")
-        petsc = solver.pop("petsc", {})
         measures = dict(d.get("measures", {}))
         _unknown("measures", measures, ("lambda_c",))
         boundaries = d.get("boundaries", {})
@@ -142,6 +149,13 @@ class Case:
         except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
             raise CaseError(f"{path}: {exc}") from None
         return cls.from_dict(d, name=d.get("name", path.stem) if isinstance(d, dict) else path.stem)
+
+    def hash(self) -> str:
+        """A digest of every parameter: a sweep reuses a result only for the same case."""
+        import hashlib
+
+        text = json.dumps({k: v for k, v in self.parameters().items() if k != "name"}, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def parameters(self) -> dict:
         return {

@@ -85,7 +85,11 @@ def cmd_run(args):
     except CaseError as exc:
         raise SystemExit(f"fibrousx run: {args.case}: {exc}") from None
     out = Path(args.out) if args.out else Path("output") / case.name
-    results = run(case, out, fields=not args.no_fields)
+    try:
+        results = run(case, out, fields=not args.no_fields)
+    except Exception as exc:  # recorded in results.json by run()
+        raise SystemExit(f"fibrousx run: {case.name} failed: {type(exc).__name__}: {exc} "
+                         f"(see {out / 'results.json'})") from None
     if results["status"] != "converged":
         raise SystemExit(f"fibrousx run: {case.name} failed: {results.get('error')} (see {out / 'results.json'})")
     print(f"wrote {out}")

@@ -31,20 +31,24 @@ def point_values(f, points):
     colliding = dolfinx.geometry.compute_colliding_cells(mesh, candidates, pts)
     size = f.function_space.value_size if hasattr(f.function_space, "value_size") else int(np.prod(f.ufl_shape))
     values = np.zeros((len(points), size))
-    found = np.zeros(len(points))
+    found = np.zeros(len(points), dtype=int)
     idx, cells = [], []
     for i in range(len(points)):
         links = colliding.links(i)
         if len(links):
             idx.append(i)
             cells.append(links[0])
-    if idx:
-        values[idx] = f.eval(pts[idx], np.array(cells, dtype=np.int32)).reshape(len(idx), -1)
-        found[idx] = 1
-    total = comm.allreduce(found, op=MPI.SUM)
-    if np.any(total == 0):
-        raise ValueError(f"{int(np.sum(total == 0))} points lie outside the mesh")
-    return comm.allreduce(values, op=MPI.SUM) / total[:, None]
+    found[idx] = 1
+    # a point on a boundary between ranks takes the value of the lowest rank
+    # that holds it (a discontinuous field may differ between the two cells)
+    owner = comm.allreduce(np.where(found > 0, comm.rank, comm.size), op=MPI.MIN)
+    if np.any(owner == comm.size):
+        raise ValueError(f"{int(np.sum(owner == comm.size))} points lie outside the mesh")
+    mine = [k for k, i in enumerate(idx) if owner[i] == comm.rank]
+    if mine:
+        sel = [idx[k] for k in mine]
+        values[sel] = f.eval(pts[sel], np.array([cells[k] for k in mine], dtype=np.int32)).reshape(len(sel), -1)
+    return comm.allreduce(values, op=MPI.SUM)
 
 
 def _tensor_field(problem, expr, name):

@@ -11,6 +11,7 @@ Cauchy stress, per cell).  A run that fails writes results.json with
 from __future__ import annotations
 
 import math
+import shutil
 import time
 import traceback
 from pathlib import Path
@@ -53,7 +54,8 @@ def measure(case, problem) -> dict:
     out = {}
     for i, name in enumerate(geo.profile_lines()):
         X, u = measures.line_profile(problem, name)
-        out[f"profile_{name}"] = {"X_over_R": X / geo.R, "u_over_u0": u / u[0]}
+        out[f"profile_{name}"] = {"X_over_R": X / geo.R, "u": u,  # u/u0 only where u0 ≠ 0 (β = 1 equator)
+                                  "u_over_u0": u / u[0] if u[0] != 0 else None}
         out[f"X_c_over_R_{name}"] = measures.sensing_distance(X, u) / geo.R
         if i == 0:
             out["X_c_over_R"] = out[f"X_c_over_R_{name}"]
@@ -115,9 +117,12 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
     out = Path(out)
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
+        for stale in ("displacement.bp", "cells.bp"):  # a rerun never leaves old fields beside new results
+            shutil.rmtree(out / stale, ignore_errors=True)
     comm.barrier()
     log = Log(out / "run.log", comm, quiet)
-    results = {"case": case.parameters(), "status": "running", "steps": []}
+    results = {"case": case.parameters(), "case_hash": case.hash(), "status": "running", "steps": []}
+    problem = None
     tic = time.perf_counter()
     try:
         log(f"[{case.name}] meshing and setting up")
@@ -152,6 +157,8 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
         log(f"[{case.name}] FAILED: {type(exc).__name__}: {exc}")
         raise
     finally:
+        if problem is not None:
+            problem.solver.destroy()
         results["seconds"] = time.perf_counter() - tic
         results["newton_iterations"] = sum(s["iterations"] for s in results["steps"])
         if comm.rank == 0:

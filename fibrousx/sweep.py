@@ -118,6 +118,12 @@ def _status(case_dir: Path):
         return None
 
 
+def _finished(case_dir: Path, d: dict) -> bool:
+    """Whether the case has a final result for exactly these parameters."""
+    res = _status(case_dir)
+    return bool(res) and res.get("status") in ("converged", "failed") and res.get("case_hash") == Case.from_dict(d).hash()
+
+
 def _row(name, overrides, res):
     m = res.get("measures", {}) if res else {}
     row = {"case": name, **overrides}
@@ -164,8 +170,11 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "study.json", json.dumps(study, indent=2, default=str))
+    todo = None
+    if comm.rank == 0:  # one rank decides, so every rank runs the same cases
+        todo = [(name, d) for name, _, d in cases if not _finished(out / name, d)]
+    todo = comm.bcast(todo, root=0)
     results = {name: _status(out / name) for name, _, _ in cases}
-    todo = [(name, d) for name, _, d in cases if not results[name] or results[name].get("status") == "running"]
     t0 = time.perf_counter()
     if comm.rank == 0 and len(todo) < len(cases):
         print(f"{study['name']}: {len(cases) - len(todo)} of {len(cases)} cases already done", flush=True)
@@ -173,8 +182,10 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
         _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm)
     else:
         _run_in_processes(todo, out, workers, fields, cases, results, t0)
-    results = {name: _status(out / name) for name, _, _ in cases}
-    return write_table(out, cases, results) if comm.rank == 0 else []
+    rows = None
+    if comm.rank == 0:
+        rows = write_table(out, cases, {name: _status(out / name) for name, _, _ in cases})
+    return comm.bcast(rows, root=0)
 
 
 def _run_in_processes(todo, out, workers, fields, cases, results, t0):
@@ -186,6 +197,7 @@ def _run_in_processes(todo, out, workers, fields, cases, results, t0):
             name, d = pending.pop(0)
             case_dir = out / name
             case_dir.mkdir(parents=True, exist_ok=True)
+            (case_dir / "results.json").unlink(missing_ok=True)  # a stale result never stands in for this run
             atomic_write_text(case_dir / "case.json", json.dumps(d, indent=2))
             cmd = [sys.executable, "-m", "fibrousx.cli", "run", str(case_dir / "case.json"), "--out", str(case_dir)]
             if not fields:

@@ -116,3 +116,19 @@ def test_case_from_toml(tmp_path):
     (tmp_path / "bad.toml").write_text("[geometry\n")
     with pytest.raises(CaseError, match="bad.toml"):
         Case.load(tmp_path / "bad.toml")
+
+
+@pytest.mark.parametrize("solver, fragment", [
+    ({"initial_increment": 0.0}, r"initial_increment = 0.0 must be a number in \(0, 1\]"),
+    ({"min_increment": "small"}, r"min_increment = 'small'"),
+    ({"min_increment": 0.5, "initial_increment": 0.25}, r"min_increment = 0.5 exceeds initial_increment"),
+])
+def test_bad_load_stepping_is_named(solver, fragment):
+    with pytest.raises(CaseError, match=fragment):
+        Case.from_dict({**BASE, "solver": solver})
+
+
+def test_case_hash_follows_the_parameters():
+    a = Case.from_dict(BASE)
+    b = Case.from_dict({**BASE, "loading": {"strain": 0.2}})
+    assert a.hash() == Case.from_dict(BASE).hash() != b.hash()

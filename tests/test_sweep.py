@@ -42,7 +42,7 @@ def test_expand_rejects_bad_studies():
 def test_sweep_runs_records_failures_and_resumes(tmp_path):
     study = {"name": "t", "base": BASE,
              "cases": [{"name": "ok", "loading.strain": 0.2},
-                       {"name": "bad", "loading.strain": 0.9, "solver.min_increment": 0.3,
+                       {"name": "bad", "loading.strain": 0.9, "solver.min_increment": 0.3, "solver.initial_increment": 1.0,
                         "solver.petsc": {"snes_max_it": 2}}]}
     rows = sweep.run(study, tmp_path, workers=2)
     status = {r["case"]: r["status"] for r in rows}
@@ -72,3 +72,14 @@ def test_sweep_on_subcommunicators(tmp_path_factory):
     if comm.rank == 0:
         assert [r["status"] for r in rows] == ["converged", "converged"]
         assert float(rows[1]["X_c_over_R_z"]) > float(rows[0]["X_c_over_R_z"])  # stiffer fibres reach farther
+
+
+def test_sweep_reruns_a_case_whose_parameters_changed(tmp_path):
+    study = {"name": "t", "base": BASE, "cases": [{"name": "ok", "loading.strain": 0.2}]}
+    sweep.run(study, tmp_path, workers=1)
+    first = json.loads((tmp_path / "ok" / "results.json").read_text())
+    changed = {**study, "cases": [{"name": "ok", "loading.strain": 0.15}]}
+    sweep.run(changed, tmp_path, workers=1)
+    second = json.loads((tmp_path / "ok" / "results.json").read_text())
+    assert second["case_hash"] != first["case_hash"]
+    assert second["case"]["contraction"]["epsilon_a"] == pytest.approx(0.15)
