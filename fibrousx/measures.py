@@ -41,7 +41,8 @@ def point_values(f, points):
     found[idx] = 1
     # a point on a boundary between ranks takes the value of the lowest rank
     # that holds it (a discontinuous field may differ between the two cells)
-    owner = comm.allreduce(np.where(found > 0, comm.rank, comm.size), op=MPI.MIN)
+    owner = np.empty(len(points), dtype=np.int64)
+    comm.Allreduce(np.where(found > 0, comm.rank, comm.size).astype(np.int64), owner, op=MPI.MIN)
     if np.any(owner == comm.size):
         raise ValueError(f"{int(np.sum(owner == comm.size))} points lie outside the mesh")
     mine = [k for k, i in enumerate(idx) if owner[i] == comm.rank]
