@@ -9,7 +9,7 @@ import dolfinx.fem
 VERSION = tuple(int(x) for x in dolfinx.__version__.split(".")[:2])
 
 #: C compiler flags for FFCx kernels (benchmarks/bench_forms.py compares them:
-#: at -O2 the fibrous Jacobian compiles in ~10 s and assembles 15-25 % faster
+#: at -O2 the fibrous Jacobian compiles in 9–15 s and assembles 9–27 % faster
 #: than at -O1).
 JIT_OPTIONS = {"cffi_extra_compile_args": ["-O2", "-g0"]}
 
