@@ -52,7 +52,8 @@ def uniaxial(material, strain, rtol=1e-12, max_iter=50) -> Curve:
         F[:, 1, 1], F[:, 2, 2] = t[:, 0], t[:, 1]
         P = pointwise.first_piola_stress(material, F)
         r = np.stack([P[:, 1, 1], P[:, 2, 2]], axis=1)
-        if np.all(np.abs(r) <= rtol * scale):
+        # relative to the axial stress too: stiffened fibres leave a round-off floor far above rtol E_b
+        if np.all(np.abs(r) <= rtol * np.maximum(scale, np.abs(P[:, 0, 0]))[:, None]):
             break
         A = pointwise.first_elasticity(material, F)
         K = np.array([[A[:, 1, 1, 1, 1], A[:, 1, 1, 2, 2]], [A[:, 2, 2, 1, 1], A[:, 2, 2, 2, 2]]]).transpose(2, 0, 1)

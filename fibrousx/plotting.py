@@ -8,9 +8,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def stress_strain(path, series, title="", xlabel="strain", ylabel="stress", marks=()):
+def stress_strain(path, series, title="", xlabel="strain", ylabel="stress", marks=(), logy=False):
     """Plot ``series`` [(label, strain, stress, style)] into ``path`` (PNG)."""
     fig, ax = plt.subplots(figsize=(5, 3.8), dpi=120)
+    if logy:
+        ax.set_yscale("log")
     for label, x, y, style in series:
         ax.plot(x, y, style, label=label)
     for x, label in marks:
@@ -104,4 +106,38 @@ def pyvista_scalar(path, V1, values, title, clim=(0.0, 1.0), extent=20.0):
     plotter.reset_camera()
     plotter.screenshot(str(path))
     plotter.close()
+    return path
+
+
+def network(path, segments, red=None, histogram=None, arrow_deg=None, title="", window=None):
+    """A fibre network as line segments (cells, 2, 2), the ``red`` ones (a
+    mask) highlighted, with an inset length-weighted orientation histogram
+    ``(centres, density)`` and an arrow along ``arrow_deg`` (Fig. 1a–b)."""
+    import numpy as np
+    from matplotlib.collections import LineCollection
+
+    fig, ax = plt.subplots(figsize=(5.2, 5.2), dpi=120)
+    red = np.zeros(len(segments), dtype=bool) if red is None else np.asarray(red)
+    ax.add_collection(LineCollection(segments[~red], colors="0.15", linewidths=0.6))
+    ax.add_collection(LineCollection(segments[red], colors="red", linewidths=1.0))
+    ax.autoscale()
+    if window is not None:
+        ax.add_patch(plt.Rectangle((0, 0), *window, fill=False, ls=":", color="0.5"))
+    ax.set(aspect="equal", title=title, xlabel="x (µm)", ylabel="y (µm)")
+    if arrow_deg is not None:
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        c, L = np.array([(x0 + x1) / 2, (y0 + y1) / 2]), 0.3 * (x1 - x0)
+        d = L * np.array([np.cos(np.radians(arrow_deg)), np.sin(np.radians(arrow_deg))])
+        ax.annotate("", xy=c + d / 2, xytext=c - d / 2, arrowprops={"arrowstyle": "->", "color": "tab:blue", "lw": 2})
+    if histogram is not None:
+        inset = ax.inset_axes([0.68, 0.70, 0.3, 0.28])
+        centres, density = histogram
+        inset.bar(centres, density, width=centres[1] - centres[0], color="tab:orange", edgecolor="k", lw=0.3)
+        inset.set_xticks([0, 45, 90, 135, 180])
+        inset.tick_params(labelsize=6)
+        inset.set_xlabel("angle (°)", fontsize=6)
+        inset.patch.set_alpha(0.85)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
     return path

@@ -158,14 +158,18 @@ class NewtonSolver:
         A.assemble()
 
     def solve(self) -> SolveResult:
+        """Newton from the current ``u``; a failed solve leaves ``u`` as it was."""
         self._norms = []
+        start = self.u.x.array.copy()
         self.u.x.petsc_vec.copy(self.x)
         self.snes.solve(None, self.x)
         reason = self.snes.getConvergedReason()
         ok = reason > 0 and all(np.isfinite(self._norms))
         if ok:
             self.x.copy(self.u.x.petsc_vec)
-            self.u.x.scatter_forward()
+        else:  # the residual callback wrote the iterates into u
+            self.u.x.array[:] = start
+        self.u.x.scatter_forward()
         return SolveResult(ok, self.snes.getIterationNumber(), reason, list(self._norms))
 
     def destroy(self):
@@ -186,7 +190,7 @@ class Step:
 
 
 def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3, max_increment=0.5,
-                 growth=1.5, easy_iterations=5, report=None):
+                 growth=1.5, easy_iterations=5, report=None, relax=None):
     """Raise the load factor from 0 to 1 in adaptive increments.
 
     ``set_load(t)`` sets the Dirichlet data for load factor t.  Each step
@@ -194,7 +198,9 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     grows by ``growth`` after a step that took ≤ ``easy_iterations`` Newton
     iterations, is halved after a divergence (the solver restarts from the last
     converged state), and the run stops with :class:`ConvergenceError` below
-    ``min_increment``.  Returns the list of :class:`Step` (failed ones too).
+    ``min_increment``, unless ``relax(solver)`` (tried once there, at the
+    failed load, from the last converged state) reaches equilibrium, e.g. across
+    a snap-through.  Returns the list of :class:`Step` (failed ones too).
     """
     u = solver.u
     saved = u.x.array.copy()
@@ -207,6 +213,9 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
         set_load(t + dt)
         tic = time.perf_counter()
         res = solver.solve()
+        if not res.converged and relax is not None and dt / 2 < min_increment:
+            u.x.array[:] = saved
+            res = relax(solver)
         steps.append(Step(t + dt, dt, res.converged, res.iterations, res.reason,
                           time.perf_counter() - tic, res.residual_norms))
         if report:

@@ -1,0 +1,76 @@
+"""One loading test of one network: the stress–strain curve and the
+orientation statistics before and after (App. A, Fig. 1a, b, d)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from fibrousx.network import measures
+from fibrousx.network.model import BeamModel
+
+
+def state(model, threshold=0.01) -> dict:
+    """Orientation statistics of the current state (length-weighted over
+    elements, reference lengths): histogram, principal angle and order
+    parameter of all fibres and of the aligned family, its length fraction,
+    and the window's principal stretch direction (affine fit of the nodes)."""
+    x = model.cell_points(deformed=True)
+    X = model.cell_points(deformed=False)
+    d = x[:, 1] - x[:, 0]
+    angles = np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 180.0
+    lengths = np.linalg.norm(X[:, 1] - X[:, 0], axis=1)
+    eps = model.axial_strain()
+    red = measures.aligned(eps, threshold)
+    centres, density = measures.orientation_histogram(angles, lengths)
+    angle, order = measures.orientation_tensor(angles, lengths)
+    F = measures.affine_fit(X.reshape(-1, 2), x.reshape(-1, 2))
+    out = {"histogram_deg": centres, "histogram_density": density, "peak_deg": float(centres[np.argmax(density)]),
+           "principal_fibre_angle_deg": angle, "order_parameter": order,
+           "aligned_length_fraction": float(lengths[red].sum() / lengths.sum()),
+           "window_F": F, "principal_stretch_angle_deg": measures.principal_direction(F),
+           "max_axial_strain": float(eps.max()), "min_axial_strain": float(eps.min())}
+    if red.any():
+        out["aligned_fibre_angle_deg"], out["aligned_order_parameter"] = measures.orientation_tensor(
+            angles[red], lengths[red])
+    return out
+
+
+def load_test(network, section, test, *, element_size=None, min_elements=2, log=print, **stepping):
+    """Run ``test`` (:mod:`fibrousx.network.loading`) on ``network``; returns
+    (model, results) with the curve at every converged step."""
+    tic = time.perf_counter()
+    model = BeamModel(network, section, element_size=element_size, min_elements=min_elements)
+    set_load, stress = test.apply(model)
+    before = state(model)
+    curve = {"strain": [0.0], "stress": [0.0], "stretching_fraction": [float("nan")]}
+
+    def report(step):
+        if step.converged:
+            curve["strain"].append(step.load * test.strain)
+            curve["stress"].append(stress())
+            parts = model.energy_parts()
+            curve["stretching_fraction"].append(parts["stretching"] / sum(parts.values()))
+        if log:
+            log(f"  {test.mode} {step.load * test.strain:7.4f}  {'ok ' if step.converged else 'cut'}"
+                f"  {step.iterations:2d} its  {step.seconds:6.2f} s")
+
+    stepping = {"initial_increment": 0.02, "max_increment": 0.04, "min_increment": 2e-3, **stepping}
+    steps = model.solve(set_load, report=report, **stepping)
+    after = state(model)
+    results = {
+        "mode": test.mode, "max_strain": test.strain, "thickness": test.thickness,
+        "strain": np.array(curve["strain"]), "stress": np.array(curve["stress"]),
+        "before": before, "after": after,
+        "elements": model.n_elements, "dofs": model.num_dofs,
+        "newton_iterations": int(sum(s.iterations for s in steps if s.converged)),
+        "steps": int(sum(s.converged for s in steps)), "cutbacks": int(sum(not s.converged for s in steps)),
+        "seconds": time.perf_counter() - tic,
+        "stabilised_steps": model.stabilised_steps,
+        "dissipated_to_stored_energy": model.dissipated_energy / model.strain_energy(),
+        "stretching_fraction": np.array(curve["stretching_fraction"]),
+        "knee_strain": measures.knee_strain(curve["strain"], curve["stress"]),
+        "stretching_dominated_strain": measures.crossing(curve["strain"], curve["stretching_fraction"], 0.5),
+    }
+    return model, results

@@ -1,0 +1,97 @@
+"""Window tests of a network: simple shear and uniaxial tension (App. A, Fig. 1d).
+
+The fibre ends cut by the bottom and top edges are gripped: the bottom grip
+is fixed, the top grip moves.  The lateral edges are traction-free: a window
+cut out of a random network has no periodic partner, and free edges disturb
+the response over about one mesh size, small against windows of ≥ 10.
+Rotations at the grips are free (pinned fibre ends) unless ``clamped``.
+
+- :class:`SimpleShear`: top grip u = (γ H, 0) at shear strain γ.
+- :class:`UniaxialTension`: top grip u_y = ε H, both grips free to slide
+  along x (one bottom node holds the rigid translation), so the window
+  contracts laterally as in a uniaxial test.
+
+The stress is the top grip's reaction per unit reference width (force per
+length, nN/µm), divided by the layer thickness when one is given (kPa;
+:attr:`fibrousx.network.sizing.Concentration.thickness`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fibrousx.network.sizing import NetworkError
+
+
+@dataclass(frozen=True, kw_only=True)
+class WindowTest:
+    """Common part: the largest strain, grips, stress normalisation."""
+
+    strain: float
+    clamped: bool = False
+    thickness: float = 1.0
+    mode = ""
+    driven = ""  # the component the top grip's strain drives
+
+    def __post_init__(self):
+        if not (math.isfinite(self.strain) and 0 < self.strain <= 2):
+            raise NetworkError(f"{self.mode} strain must lie in (0, 2], got {self.strain!r}")
+        if not (math.isfinite(self.thickness) and self.thickness > 0):
+            raise NetworkError(f"thickness must be a positive number, got {self.thickness!r}")
+
+    def apply(self, model):
+        """Constrain ``model``'s grips; returns set_load(t) and stress()."""
+        net = model.network
+        bottom, top = net.on_edge("bottom"), net.on_edge("top")
+        if not bottom.any() or not top.any():
+            raise NetworkError("no fibre reaches the bottom and the top of the window")
+        held = self._bottom_components(net, bottom)
+        for nodes, comp in held:
+            model.constrain(nodes, comp)
+        moving = model.constrain(top, self.driven)
+        for comp in self._top_fixed():
+            model.constrain(top, comp)
+        if self.clamped:
+            model.constrain(bottom | top, "theta")
+        H = net.height
+
+        def set_load(t):
+            moving.set(lambda X: np.full(len(X), t * self.strain * H))
+
+        def stress():
+            return model.reaction(moving) / (net.width * self.thickness)
+
+        return set_load, stress
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimpleShear(WindowTest):
+    strain: float = 0.5
+    mode = "shear"
+    driven = "ux"
+
+    def _bottom_components(self, net, bottom):
+        return [(bottom, "ux"), (bottom, "uy")]
+
+    def _top_fixed(self):
+        return ("uy",)
+
+
+@dataclass(frozen=True, kw_only=True)
+class UniaxialTension(WindowTest):
+    strain: float = 0.5
+    mode = "uniaxial"
+    driven = "uy"
+
+    def _bottom_components(self, net, bottom):
+        anchor = np.flatnonzero(bottom)[np.argmin(net.nodes[bottom, 0])]
+        return [(bottom, "uy"), ([anchor], "ux")]
+
+    def _top_fixed(self):
+        return ()
+
+
+TESTS = {"shear": SimpleShear, "uniaxial": UniaxialTension}
