@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-REPRODUCIBLE = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
+REPRODUCIBLE = ("fig1", "networks", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
 
 
 def _parse_assignments(items, what):
@@ -129,6 +129,78 @@ def cmd_reproduce(args):
         print(f"report: wrote {report.write(args.out)} and report.html")
 
 
+def _network_section(args):
+    from fibrousx.network.beam import BeamSection
+
+    return BeamSection(E=args.E, r=args.radius, nu=args.nu)
+
+
+def cmd_network(args):
+    from fibrousx.network import graph, io
+    from fibrousx.network.sizing import Concentration, NetworkError
+    from fibrousx.solver import ConvergenceError
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        if args.action == "generate":
+            conc = Concentration(rho_c=args.concentration, r=args.radius) if args.fibres is None else None
+            net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
+                                       seed=args.seed)
+            io.save(net, out / "network.json")
+            from fibrousx import plotting
+
+            plotting.network(out / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
+                             window=(net.width, net.height))
+            print(json.dumps(net.info, indent=1))
+            if conc is not None:
+                print(f"mesh size {conc.mesh_size:.3g} µm, layer thickness {conc.thickness:.3g} µm")
+            print(f"wrote {out / 'network.json'} and {out / 'network.png'}")
+            return
+        net = io.load(args.network)
+        thickness = args.thickness or (Concentration(rho_c=args.concentration, r=args.radius).thickness
+                                       if args.concentration else 1.0)
+        modes = ("uniaxial", "shear") if args.action == "fit" else (args.test,)
+        curves = {mode: _network_test(net, mode, args, thickness, out) for mode in modes}
+    except (NetworkError, ConvergenceError, ValueError) as exc:
+        raise SystemExit(f"fibrousx network {args.action}: {exc}") from None
+    if args.action == "fit":
+        from fibrousx.network.experiment import fit_continuum
+
+        result = fit_continuum(curves["uniaxial"], curves["shear"])
+        print(result.summary())
+        from fibrousx.results import write_json
+
+        write_json(out / "fit.json", {"values": result.values, "errors": result.errors, "rms": result.rms,
+                                      "network": str(args.network), "thickness_um": thickness})
+        print(f"wrote {out / 'fit.json'}")
+
+
+def _network_test(net, mode, args, thickness, out):
+    """One window test: CSV, results.json (without arrays of the histogram
+    bins' centres), PNG of the deformed network."""
+    from fibrousx import plotting
+    from fibrousx.fit import write_csv
+    from fibrousx.network import experiment, loading
+    from fibrousx.results import write_json
+
+    import numpy as np
+
+    test = loading.TESTS[mode](strain=args.strain, thickness=thickness, clamped=args.clamped)
+    h = args.element_size or float(np.median(net.lengths)) / 3
+    model, res = experiment.load_test(net, _network_section(args), test, element_size=h,
+                                      log=None if args.quiet else print)
+    write_csv(out / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
+    write_json(out / f"{mode}.json", {"fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
+                                      "element_size": h, **res})
+    plotting.network(out / f"{mode}.png", model.cell_points(), red=model.axial_strain() > 0.01,
+                     histogram=(res["after"]["histogram_deg"], res["after"]["histogram_density"]),
+                     title=f"{mode} {args.strain:g} (red: axial strain > 1 %)")
+    print(f"{mode}: {res['elements']} elements, {res['dofs']} DOFs, {res['newton_iterations']} Newton iterations, "
+          f"{res['seconds']:.1f} s; wrote {out / (mode + '.csv')}, .json, .png")
+    return res
+
+
 def cmd_report(args):
     from fibrousx import report
 
@@ -180,6 +252,27 @@ def build_parser():
     w.add_argument("--fields", action="store_true", help="also write each case's ParaView files")
     w.add_argument("--quick", action="store_true", help="apply the study's [quick] overrides")
     w.set_defaults(func=cmd_sweep)
+
+    n = sub.add_parser("network", help="discrete fibre networks (App. A): generate, load, fit")
+    n.add_argument("action", choices=("generate", "load", "fit"),
+                   help="generate a random network; load it in one test; fit FibrousWang to uniaxial + shear")
+    n.add_argument("network", nargs="?", help="NETWORK.json (load, fit)")
+    n.add_argument("--concentration", type=float, default=3.0, help="collagen mg/ml (default 3)")
+    n.add_argument("--fibres", type=int, help="number of fibres instead of a concentration")
+    n.add_argument("--window", type=float, default=150.0, help="window size, µm (default 150)")
+    n.add_argument("--fibre-length", type=float, default=150.0, help="µm (default 150)")
+    n.add_argument("--radius", type=float, default=0.25, help="fibre radius, µm (default 0.25)")
+    n.add_argument("--seed", type=int, default=0)
+    n.add_argument("--E", type=float, default=300.0, help="fibre Young's modulus, kPa (default 300)")
+    n.add_argument("--nu", type=float, default=0.3, help="fibre Poisson's ratio (default 0.3)")
+    n.add_argument("--test", choices=("shear", "uniaxial"), default="shear")
+    n.add_argument("--strain", type=float, default=0.5, help="largest strain (default 0.5)")
+    n.add_argument("--clamped", action="store_true", help="clamp the fibre ends' rotations at the grips")
+    n.add_argument("--thickness", type=float, help="layer thickness, µm (default from the concentration)")
+    n.add_argument("--element-size", type=float, help="µm (default a third of the median segment)")
+    n.add_argument("--quiet", action="store_true")
+    n.add_argument("--out", default="output/network")
+    n.set_defaults(func=cmd_network)
 
     t = sub.add_parser("report", help="the paper's headline numbers beside ours (Markdown and HTML)")
     t.add_argument("dir", nargs="?", default="output", help="folder of a reproduction (default output)")

@@ -42,6 +42,45 @@ def _row(figure, claim, paper, ours, note=""):
 def headline_rows(d: Path) -> list[dict]:
     """[{figure, claim, paper, fibrousx, note}] for the studies found in ``d``."""
     rows = []
+    net = _load(d, "networks")
+    if net:
+        ab, fd, conc = net["fig1ab"], net["fig1d"], net["concentration"]["mean"]
+        b, a = ab["before"], ab["after"]
+        rows.append(
+            _row(
+                "1a–b",
+                "under 50 % shear the orientation distribution peaks near the tensile direction",
+                "peak close to 45°",
+                f"histogram peak {b['peak_deg']:.0f}° → {a['peak_deg']:.0f}°; fibres > 1 % strain along "
+                f"{a.get('aligned_fibre_angle_deg', float('nan')):.0f}° ({100 * a['aligned_length_fraction']:.0f} % of "
+                f"the length); order {b['order_parameter']:.2f} → {a['order_parameter']:.2f}",
+                f"the principal stretch of γ = 0.5 lies at {ab['imposed_principal_stretch_angle_deg']:.0f}° "
+                "(45° only as γ → 0)",
+            )
+        )
+        fit = fd["fitted"]
+        rows.append(
+            _row(
+                "1d",
+                "FibrousWang fitted to network uniaxial + shear curves",
+                "λc 1.05, χ 0.17, m 1.4, E_b 10 kPa, ν 0.49",
+                f"λc {fit['lambda_c']:.3g}, χ {fit['chi']:.3g}, m {fit['m']:.3g}, E_b {fit['E_b']:.3g} kPa, "
+                f"ν {fit['nu']:.3g}",
+                "our slender fibres (r = 0.25 µm, mesh size 15 µm) make a bending-dominated network that "
+                "stiffens ~10³×, hence a tiny E_b and a large χ; stresses depend on the unstated 3D → 2D "
+                "conversion (layer thickness = fibre spacing)",
+            )
+        )
+        rows.append(
+            _row(
+                "App. A",
+                "denser gels: higher initial stiffness, smaller knee strain",
+                "qualitative (2–5 mg/ml)",
+                "; ".join(f"{k} mg/ml: G0 {v['initial_modulus_kPa']:.2g} kPa, knee {v['knee_strain']:.3f}"
+                          for k, v in conc.items()),
+                "knee: tangent 10× the initial one (mean over seeds)",
+            )
+        )
     f2 = _load(d, "fig2")
     if f2:
         c = f2["cases"]
@@ -146,7 +185,7 @@ def headline_rows(d: Path) -> list[dict]:
 
 
 def _figures(d: Path):
-    return sorted(p for p in d.glob("fig*/*.png"))
+    return sorted(p for p in [*d.glob("fig*/*.png"), *d.glob("networks/*.png")])
 
 
 def write(d) -> Path:

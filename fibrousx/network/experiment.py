@@ -74,3 +74,15 @@ def load_test(network, section, test, *, element_size=None, min_elements=2, log=
         "stretching_dominated_strain": measures.crossing(curve["strain"], curve["stretching_fraction"], 0.5),
     }
     return model, results
+
+
+def fit_continuum(uniaxial, shear):
+    """FibrousWang (λc, χ, m, E_b, ν) fitted to a network's uniaxial and
+    shear curves (results of :func:`load_test`) at once (Fig. 1d), starting
+    from E_b = 3 × the initial shear modulus."""
+    from fibrousx.fit import Dataset, fit
+
+    data = [Dataset(r["mode"], r["strain"], r["stress"], "nominal", f"network {r['mode']}") for r in (uniaxial, shear)]
+    g0 = shear["stress"][1] / shear["strain"][1]
+    return fit(data, free=("lambda_c", "chi", "m", "E_b", "nu"),
+               initial={"lambda_c": 1.05, "chi": 1.0, "m": 2.0, "E_b": 3 * g0, "nu": 0.3})

@@ -125,8 +125,9 @@ class BeamModel:
         damping = 0.5 * self.viscosity * (dw_[0] ** 2 + dw_[1] ** 2 + h**2 * dw_[2] ** 2) * dn
         self.energy += damping
         self._dissipation = compat.form(2 * damping)  # c |Δw|²: work of the viscous forces over a step
-        #: damping coefficient of relax(): the bending stiffness of an element, per length
-        self.viscosity_scale = section.EI / h**4
+        #: damping coefficient of relax(): the bending stiffness EI/ℓ⁴ (per
+        #: length) of the median segment, the network's soft modes
+        self.viscosity_scale = section.EI / float(np.median(network.lengths)) ** 4
         v, dw = ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
         self.residual = ufl.derivative(self.energy, self.w, v)
         self.jacobian = ufl.derivative(self.residual, self.w, dw)
@@ -189,15 +190,15 @@ class BeamModel:
     def relax(self, solver, pseudo_steps=10):
         """Get past a load where plain Newton fails (fibres buckling or snapping
         through, where the energy is not convex): up to ``pseudo_steps``
-        pseudo-time steps, each minimising the energy plus ½ c |w − w_prev|²
-        (c = 10 × :attr:`viscosity_scale`, quadrupled after a failed step, the
+        converged pseudo-time steps, each minimising the energy plus ½ c |w − w_prev|²
+        (c = :attr:`viscosity_scale`, quadrupled after a failed step, the
         viscous stabilisation of Abaqus' *STATIC, STABILIZE), trying an undamped
         solve after each.  If none converges the last damped state is accepted,
         out of equilibrium by its viscous forces; the energy those dissipate is
         added to :attr:`dissipated_energy` and the step counted in
         :attr:`stabilised_steps`."""
-        iterations, c, res = 0, 10 * self.viscosity_scale, None
-        for _ in range(pseudo_steps):
+        iterations, c, res, done = 0, self.viscosity_scale, None, 0
+        while done < pseudo_steps and c < 1e8 * self.viscosity_scale:
             self.w_previous.x.array[:] = self.w.x.array
             self.viscosity.value = c
             res = solver.solve()
@@ -207,6 +208,7 @@ class BeamModel:
             if not res.converged:
                 c *= 4
                 continue
+            done += 1
             self.dissipated_energy += damped
             max_it = solver.snes.getTolerances()[3]
             solver.snes.setTolerances(max_it=10)  # from near equilibrium, or not at all

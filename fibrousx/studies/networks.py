@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from fibrousx import plotting
-from fibrousx.fit import Dataset, fit, write_csv
+from fibrousx.fit import write_csv
 from fibrousx.network import experiment, graph, io, loading
 from fibrousx.network.beam import BeamSection
 from fibrousx.network.measures import principal_direction
@@ -82,13 +82,9 @@ def fig1ab(out, size, log):
 def fig1d(out, size, log, shear):
     net, section, conc = build(3.0, size, size["seeds"][0])
     _, uni = run_test(net, section, conc, "uniaxial", size, log)
-    data = []
     for res in (uni, shear):
         write_csv(out / f"network_{res['mode']}.csv", res["strain"], res["stress"])
-        data.append(Dataset(res["mode"], res["strain"], res["stress"], "nominal", f"network_{res['mode']}.csv"))
-    g0 = shear["stress"][1] / shear["strain"][1]
-    result = fit(data, free=("lambda_c", "chi", "m", "E_b", "nu"),
-                 initial={"lambda_c": 1.05, "chi": 1.0, "m": 2.0, "E_b": 3 * g0, "nu": 0.3})
+    result = experiment.fit_continuum(uni, shear)
     from fibrousx import curves
 
     series = []

@@ -30,7 +30,7 @@ def _integral(phi_L, g):
         # dφ = 2 s v dv / cos φ;  √(s − sin φ) = √s v
         return g(sin_phi) * 2 * math.sqrt(s) / cos_phi
 
-    return quad(integrand, 0.0, 1.0, limit=200, epsabs=1e-12, epsrel=1e-10)[0]
+    return quad(integrand, 0.0, 1.0, limit=200, epsabs=0.0, epsrel=1e-9)[0]
 
 
 def tip_slope(alpha: float) -> float:
@@ -38,7 +38,7 @@ def tip_slope(alpha: float) -> float:
     if alpha <= 0:
         raise ValueError("alpha must be positive")
     f = lambda phi: _integral(phi, lambda s: 1.0) / math.sqrt(2) - math.sqrt(alpha)  # noqa: E731
-    return brentq(f, 1e-9, math.pi / 2 - 1e-6, xtol=1e-14)
+    return brentq(f, 1e-9, math.pi / 2 - 1e-4, xtol=1e-14)  # α up to ~100
 
 
 def tip_position(alpha: float) -> tuple[float, float]:

@@ -1,0 +1,294 @@
+"""Discrete fibre networks (App. A): sizing, random-network statistics,
+pruning, beams against closed forms and the elastica, a lattice against its
+affine moduli, window tests, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fibrousx.network import graph, loading, measures
+from fibrousx.network.beam import BeamSection
+from fibrousx.network.sizing import Concentration, NetworkError
+
+
+# --- sizing and statistics (numpy only) -------------------------------------------------
+
+def test_concentration_inverts_appendix_a():
+    """App. A: r = √(V_g ρ_c v_c / (π L_tot)) with L_tot = ρ_L V_g gives back r."""
+    c = Concentration(rho_c=3.0)
+    V_g = 1e9  # µm³
+    L_tot = c.length_per_volume * V_g
+    assert math.sqrt(V_g * 3.0e-3 * 0.73 / (math.pi * L_tot)) == pytest.approx(0.25, rel=1e-12)
+    assert c.length_per_area == pytest.approx(c.length_per_volume * c.thickness)
+    # mesh size falls as ρ_c^(−1/2)
+    assert Concentration(rho_c=4 * 3.0).mesh_size == pytest.approx(c.mesh_size / 2)
+
+
+def test_random_network_statistics_match_random_lines():
+    """Pooled over 20 seeds: fibre length per area ρ_A, crosslinks per area
+    ρ_A²/π and mean segment length π/(2ρ_A) of random straight fibres."""
+    L_in = n_x = area = 0.0
+    rho = []
+    for seed in range(20):
+        net = graph.random_network(200.0, 100.0, n_fibres=120, seed=seed, prune_network=False, merge_distance=0)
+        s = graph.statistics(net)
+        L_in += net.info["length_placed"]
+        n_x += net.info["crosslinks_placed"]
+        area += net.width * net.height
+        rho.append(s["length_per_area_expected"])
+    rho = float(np.mean(rho))
+    assert L_in / area == pytest.approx(rho, rel=0.03)
+    assert n_x / area == pytest.approx(rho**2 / math.pi * (1 - 1 / 120), rel=0.05)
+    assert L_in / (2 * n_x) == pytest.approx(math.pi / (2 * rho), rel=0.05)
+
+
+def test_pruning_keeps_only_the_spanning_cluster_and_accounts_for_length():
+    raw = graph.random_network(150.0, 150.0, concentration=Concentration(rho_c=3.0), seed=4, prune_network=False)
+    net = graph.prune(raw)
+    i = net.info
+    assert i["length"] + i["dangling_length_removed"] + i["cluster_length_removed"] == pytest.approx(raw.total_length)
+    gripped = net.on_edge("bottom") | net.on_edge("top")
+    assert np.all(gripped[net.degree() == 1])  # no dangling end left
+    assert i["dangling_segments_removed"] > 0 and i["clusters_kept"] == 1
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(net.nodes)
+    _, label = connected_components(coo_matrix((np.ones(len(net.edges)), net.edges.T), shape=(n, n)), directed=False)
+    assert len(np.unique(label)) == 1
+
+
+def test_merging_welds_close_crossings():
+    raw = graph.random_network(150.0, 150.0, concentration=Concentration(rho_c=5.0), seed=1, prune_network=False,
+                               merge_distance=0)
+    merged = graph.merge_nodes(raw, 0.5)
+    assert merged.info["nodes_merged"] > 0
+    assert (raw.lengths < 0.5).any() and merged.lengths.min() >= 0.5
+    assert len(merged.nodes) == len(raw.nodes) - merged.info["nodes_merged"]
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"n_fibres": 0}, "at least one fibre"),
+    ({"n_fibres": 5, "fibre_length": 10.0, "width": 1000.0}, "no cluster"),
+    ({"n_fibres": 10, "width": -1.0}, "width must be a positive"),
+    ({"n_fibres": 10, "concentration": Concentration(rho_c=3.0)}, "either n_fibres or concentration"),
+])
+def test_bad_networks_are_refused(kwargs, message):
+    args = {"width": 100.0, "fibre_length": 100.0, **kwargs}
+    with pytest.raises(NetworkError, match=message):
+        graph.random_network(args.pop("width"), args.pop("fibre_length"), **args)
+
+
+@pytest.mark.parametrize("kwargs", [{"rho_c": -1.0}, {"rho_c": 0.0}, {"rho_c": 3.0, "r": -0.25},
+                                    {"rho_c": float("nan")}])
+def test_bad_concentrations_are_refused(kwargs):
+    with pytest.raises(NetworkError, match="must be a positive number"):
+        Concentration(**kwargs)
+
+
+def test_bad_sections_and_tests_are_refused():
+    with pytest.raises(NetworkError, match="radius|r must"):
+        BeamSection(E=300.0, r=0.0)
+    with pytest.raises(NetworkError, match="E must"):
+        BeamSection(E=-1.0, r=0.25)
+    with pytest.raises(NetworkError, match="strain"):
+        loading.SimpleShear(strain=-0.1)
+
+
+def test_orientation_measures():
+    rng = np.random.default_rng(0)
+    angles = rng.uniform(0, 180, 200000)
+    _, S = measures.orientation_tensor(angles, np.ones_like(angles))
+    assert S < 0.01
+    assert measures.orientation_tensor(np.full(5, 45.0), np.ones(5)) == pytest.approx((45.0, 1.0))
+    gamma = 0.5
+    assert measures.principal_direction([[1, gamma], [0, 1]]) == pytest.approx(0.5 * math.degrees(math.atan(2 / gamma)))
+    x = np.linspace(0, 0.3, 31)
+    knee = measures.knee_strain(x, np.where(x < 0.1, x, 0.1 + 20 * (x - 0.1)))
+    assert knee == pytest.approx(0.1, abs=0.01)
+
+
+# --- beams (DOLFINx) ---------------------------------------------------------------------
+
+def _cantilever(n, section, L=100.0):
+    from fibrousx.network.graph import Network
+    from fibrousx.network.model import BeamModel
+
+    net = Network(np.array([[0.0, 0.0], [L, 0.0]]), np.array([[0, 1]]), np.array([0]), L, L)
+    model = BeamModel(net, section, element_size=L / n, loaded_nodes=[1])
+    for comp in ("ux", "uy", "theta"):
+        model.constrain([0], comp)
+    return model
+
+
+def _push(model, P, **stepping):
+    model.solve(lambda t: model.forces[0].value.__setitem__(slice(None), (t * P[0], t * P[1])), **stepping)
+    return model.node_values()[0][1]
+
+
+def test_axial_bar_is_exact_at_finite_stretch():
+    """Reissner's axial strain is linear in the force: u = P L / EA at 10 %."""
+    sec = BeamSection(E=300.0, r=0.5)
+    model = _cantilever(4, sec)
+    tip = _push(model, (0.1 * sec.EA, 0.0), initial_increment=1.0)
+    assert tip == pytest.approx((0.1 * 100.0, 0.0), abs=1e-10)
+    assert model.reaction(model.constraints[0]) == pytest.approx(-0.1 * sec.EA, rel=1e-10)
+
+
+def test_cantilever_converges_to_timoshenko_at_second_order():
+    """Small tip load: δ = PL³/3EI + PL/kGA; one-point elements err by
+    −PL³/(12 EI n²) (locking-free), so the error falls 4× per halving."""
+    sec = BeamSection(E=300.0, r=0.5)
+    L, P = 100.0, 1e-3 * sec.EI / 100.0**2
+    exact = P * L**3 / (3 * sec.EI) + P * L / sec.GA
+    errors = []
+    for n in (8, 16, 32):
+        tip = _push(_cantilever(n, sec, L), (0.0, P), initial_increment=1.0)
+        errors.append(abs(tip[1] / exact - 1))
+    rates = np.log2(np.array(errors[:-1]) / errors[1:])
+    assert np.all(np.abs(rates - 2) < 0.05)
+    assert errors[-1] < 3e-4
+
+
+@pytest.mark.parametrize("alpha", [2.0, 10.0])
+def test_large_rotation_cantilever_matches_the_elastica(alpha):
+    """Tip position under a dead load P L²/EI = α within 0.5 % (slender,
+    nearly inextensible fibre, 64 elements)."""
+    from fibrousx.verification import elastica
+
+    sec = BeamSection(E=300.0, r=0.25)
+    L = 100.0
+    tip = _push(_cantilever(64, sec, L), (0.0, alpha * sec.EI / L**2), initial_increment=0.25)
+    x, y = elastica.tip_position(alpha)
+    assert np.hypot((L + tip[0]) / L - x, tip[1] / L - y) < 0.005 * np.hypot(x, y)
+    assert elastica.tip_position(1.0) == pytest.approx((0.94357, 0.30172), abs=1e-4)  # Bisshopp & Drucker 1945
+
+
+def _affine_lattice(strain, r, per_bond=8):
+    """A welded triangular lattice (bond a = 10 µm) whose boundary sites follow
+    u = ε X, θ = 0; returns (energy parts, section, a, bond angles)."""
+    from fibrousx.network.model import BeamModel
+
+    a = 10.0
+    net = graph.triangular_lattice(a, 7, 7)
+    sec = BeamSection(E=300.0, r=r)
+    model = BeamModel(net, sec, element_size=a / per_bond)
+    boundary = net.degree() < 6
+    for comp, values in (("ux", lambda X: X @ strain[0]), ("uy", lambda X: X @ strain[1]),
+                         ("theta", lambda X: np.zeros(len(X)))):
+        model.constrain(boundary, comp).set(values)
+    model.solve(lambda t: None, initial_increment=1.0)
+    # the affine state is an exact equilibrium: the inner sites follow it
+    assert np.allclose(model.node_values()[0], net.nodes @ strain.T, atol=1e-3 * np.abs(strain).max() * a)
+    return model.energy_parts(), sec, a, np.radians(net.orientations())
+
+
+def test_triangular_lattice_has_its_affine_moduli():
+    """Affine states are exact equilibria of a welded triangular lattice.  A
+    bond along n stretches by ε_b = n·εn and its chord turns by ψ = n⊥·εn
+    against its (unrotated) sites, so it stores ½ (EA/a)(a ε_b)² +
+    6 EI ψ²/(a (1 + Φ)), Φ = 12 EI/(kGA a²) (antisymmetric Timoshenko bending).
+    Averaged over the three directions and divided by the area per bond
+    (√3/6) a², that is the bulk modulus K = (√3/2) EA/a (W = 2Kε², no bending)
+    and the shear modulus μ = (√3/4) EA/a + 3√3 EI/(a³ (1 + Φ)) (W = μγ²/2)."""
+    eps = 1e-4
+    parts, sec, a, phi = _affine_lattice(np.diag([eps, eps]), r=0.5)
+    area = len(phi) * math.sqrt(3) / 6 * a**2
+    assert sum(parts.values()) / area / (2 * eps**2) == pytest.approx(math.sqrt(3) / 2 * sec.EA / a, rel=1e-6)
+    assert parts["bending"] + parts["shear"] < 1e-9 * parts["stretching"]
+    g = 1e-4
+    errors = []
+    for per_bond in (8, 16):
+        parts, sec, a, phi = _affine_lattice(np.array([[0, g / 2], [g / 2, 0]]), r=1.0, per_bond=per_bond)
+        Phi = 12 * sec.EI / (sec.GA * a**2)
+        stretch = 0.5 * sec.EA / a * (a * g / 2 * np.sin(2 * phi)) ** 2
+        bend = 6 * sec.EI * (g / 2 * np.cos(2 * phi)) ** 2 / (a * (1 + Phi))
+        assert parts["stretching"] == pytest.approx(stretch.sum(), rel=1e-6)
+        errors.append((parts["bending"] + parts["shear"]) / bend.sum() - 1)
+    assert bend.sum() > 0.02 * stretch.sum()
+    # one-point elements are slightly stiff in antisymmetric bending, O(1/n²)
+    assert 0 < errors[1] < 0.005 and errors[0] / errors[1] == pytest.approx(4, rel=0.1)
+    # the infinite lattice's μ from the same bond energies, equally weighted directions
+    three = np.radians([0.0, 60.0, 120.0])
+    per_bond = (0.5 * sec.EA / a * (a * g / 2 * np.sin(2 * three)) ** 2
+                + 6 * sec.EI * (g / 2 * np.cos(2 * three)) ** 2 / (a * (1 + Phi))).mean()
+    mu = math.sqrt(3) / 4 * sec.EA / a + 3 * math.sqrt(3) * sec.EI / (a**3 * (1 + Phi))
+    assert per_bond / (math.sqrt(3) / 6 * a**2) / (g**2 / 2) == pytest.approx(mu, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def sheared():
+    from fibrousx.network import experiment
+
+    c = Concentration(rho_c=3.0)
+    net = graph.random_network(150.0, 150.0, concentration=c, seed=1)
+    test = loading.SimpleShear(strain=0.5, thickness=c.thickness)
+    return experiment.load_test(net, BeamSection(E=300.0, r=c.r), test, element_size=c.mesh_size / 3, log=None)
+
+
+def test_shear_aligns_fibres_with_the_tensile_direction(sheared):
+    """Fig. 1a–b: the length-weighted orientation order grows, the fibres in
+    tension (> 1 %) point within 20° of the principal stretch (38° at γ = 0.5)
+    and the network stiffens."""
+    model, res = sheared
+    principal = measures.principal_direction([[1, 0.5], [0, 1]])
+    before, after = res["before"], res["after"]
+    assert after["order_parameter"] > before["order_parameter"] + 0.1
+    assert abs(after["aligned_fibre_angle_deg"] - principal) < 20
+    assert after["aligned_order_parameter"] > 0.8
+    assert 0.05 < after["aligned_length_fraction"] < 0.9
+    slope = np.diff(res["stress"]) / np.diff(res["strain"])
+    assert slope[-1] > 100 * slope[0] > 0
+    assert res["dissipated_to_stored_energy"] < 0.05
+
+
+def test_shear_reactions_balance(sheared):
+    """With traction-free lateral edges, the bottom grip carries the top
+    grip's shear force back: Σ f_x = 0 over the grips."""
+    model, res = sheared
+    bottom_x, top_x = model.constraints[0], model.constraints[2]
+    assert res["stabilised_steps"] == 0  # an equilibrium, so the balance is exact
+    top = model.reaction(top_x)
+    assert model.reaction(bottom_x) == pytest.approx(-top, rel=1e-7)
+
+
+def test_networks_run_on_one_process():
+    from mpi4py import MPI
+
+    from fibrousx.network.model import BeamModel
+
+    comm = MPI.COMM_WORLD
+    net = graph.triangular_lattice(1.0, 3, 3)
+    if comm.size == 1:
+        pytest.skip("needs mpirun")
+    with pytest.raises(NetworkError, match="one process"):
+        BeamModel(net, BeamSection(E=1.0, r=0.1), comm=comm)
+
+
+test_networks_run_on_one_process = pytest.mark.mpi(test_networks_run_on_one_process)
+
+
+def test_network_commands(tmp_path, capsys):
+    """generate → load → fit from the command line, and clean errors."""
+    import json
+
+    from fibrousx.cli import main
+
+    out = tmp_path / "net"
+    main(["network", "generate", "--window", "150", "--seed", "1", "--out", str(out)])
+    assert (out / "network.json").exists() and (out / "network.png").exists()
+    main(["network", "load", str(out / "network.json"), "--test", "shear", "--strain", "0.3", "--quiet",
+          "--out", str(out)])
+    res = json.loads((out / "shear.json").read_text())
+    assert res["max_strain"] == 0.3 and res["strain"][-1] == pytest.approx(0.3)
+    assert res["fibre"] == {"E": 300.0, "r": 0.25, "nu": 0.3} and res["thickness"] == pytest.approx(9.4688, rel=1e-4)
+    main(["network", "fit", str(out / "network.json"), "--strain", "0.3", "--quiet", "--out", str(out)])
+    fitted = json.loads((out / "fit.json").read_text())["values"]
+    assert set(fitted) == {"lambda_c", "chi", "m", "E_b", "nu"} and fitted["lambda_c"] > 1
+    for argv, message in ((["network", "load", str(tmp_path / "none.json")], "no such file"),
+                          (["network", "generate", "--concentration", "-1", "--out", str(out)], "rho_c must be"),
+                          (["network", "generate", "--fibres", "3", "--fibre-length", "5", "--out", str(out)],
+                           "no cluster")):
+        with pytest.raises(SystemExit, match=message):
+            main(argv)
