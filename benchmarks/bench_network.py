@@ -1,7 +1,7 @@
 """Simple shear of a 3 mg/ml network to 50 % (App. A, issue target: ≥ 20 000
 beam elements in a window of ≥ 10 mesh sizes, ≤ 10 minutes on 2 cores).
 
-    stack/run python3 benchmarks/bench_network.py [--window 900] [--per-mesh-size 4]
+    stack/run python3 benchmarks/bench_network.py [--window 450] [--per-mesh-size 18]
 
 Prints the network, the mesh, time per phase, Newton iterations and how many
 steps needed viscous stabilisation.
@@ -20,8 +20,8 @@ from fibrousx.studies.networks import FIBRE, FIBRE_LENGTH
 
 def main():
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--window", type=float, default=900.0, help="µm")
-    p.add_argument("--per-mesh-size", type=int, default=4, help="elements per mesh size")
+    p.add_argument("--window", type=float, default=450.0, help="µm (default 30 mesh sizes)")
+    p.add_argument("--per-mesh-size", type=int, default=18, help="elements per mesh size (default 18: > 20 000 elements)")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args()
     conc = Concentration(rho_c=3.0)
@@ -30,10 +30,11 @@ def main():
     t_net = time.perf_counter() - tic
     print(f"network: window {args.window:g} µm = {args.window / conc.mesh_size:.1f} mesh sizes "
           f"(ℓ_c = {conc.mesh_size:.2f} µm), {net.info['fibres_in_window']} fibres, {net.info['crosslinks']} crosslinks, "
-          f"{net.info['segments']} segments, built in {t_net:.2f} s")
+          f"{net.info['segments']} segments, built in {t_net:.2f} s", flush=True)
     test = loading.SimpleShear(strain=0.5, thickness=conc.thickness)
     model, res = experiment.load_test(net, BeamSection(E=FIBRE["E"], r=conc.r, nu=FIBRE["nu"]), test,
-                                      element_size=conc.mesh_size / args.per_mesh_size, log=None)
+                                      element_size=conc.mesh_size / args.per_mesh_size,
+                                      log=lambda msg: print(msg, flush=True))
     print(f"mesh: {res['elements']} beam elements, {res['dofs']} DOFs")
     print(f"shear to 50 %: {res['seconds']:.1f} s, {res['steps']} steps, {res['cutbacks']} cut back, "
           f"{res['newton_iterations']} Newton iterations, {res['stabilised_steps']} stabilised steps "

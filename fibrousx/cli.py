@@ -191,13 +191,14 @@ def _network_test(net, mode, args, thickness, out):
     model, res = experiment.load_test(net, _network_section(args), test, element_size=h,
                                       log=None if args.quiet else print)
     write_csv(out / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
+    experiment.write_fields(model, out, mode)
     write_json(out / f"{mode}.json", {"fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
                                       "element_size": h, **res})
     plotting.network(out / f"{mode}.png", model.cell_points(), red=model.axial_strain() > 0.01,
                      histogram=(res["after"]["histogram_deg"], res["after"]["histogram_density"]),
                      title=f"{mode} {args.strain:g} (red: axial strain > 1 %)")
     print(f"{mode}: {res['elements']} elements, {res['dofs']} DOFs, {res['newton_iterations']} Newton iterations, "
-          f"{res['seconds']:.1f} s; wrote {out / (mode + '.csv')}, .json, .png")
+          f"{res['seconds']:.1f} s; wrote {out / (mode + '.csv')}, .json, .png, _displacement.bp, _fibres.bp")
     return res
 
 

@@ -76,9 +76,10 @@ def headline_rows(d: Path) -> list[dict]:
                 "App. A",
                 "denser gels: higher initial stiffness, smaller knee strain",
                 "qualitative (2–5 mg/ml)",
-                "; ".join(f"{k} mg/ml: G0 {v['initial_modulus_kPa']:.2g} kPa, knee {v['knee_strain']:.3f}"
-                          for k, v in conc.items()),
-                "knee: tangent 10× the initial one (mean over seeds)",
+                "; ".join(f"{k} mg/ml: G0 {v['initial_modulus_kPa']:.2g} kPa, knee {_fmt(v['knee_strain'])}, "
+                          f"stretching-dominated from {_fmt(v['stretching_dominated_strain'])}" for k, v in conc.items()),
+                "seed-averaged curves; knee: tangent 10× the initial (secant to 1 %) one; stretching-dominated: "
+                "stretching stores half the energy",
             )
         )
     f2 = _load(d, "fig2")

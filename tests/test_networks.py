@@ -145,10 +145,11 @@ def test_cantilever_converges_to_timoshenko_at_second_order():
     errors = []
     for n in (8, 16, 32):
         tip = _push(_cantilever(n, sec, L), (0.0, P), initial_increment=1.0)
-        errors.append(abs(tip[1] / exact - 1))
+        errors.append(tip[1] - exact)
+        assert errors[-1] == pytest.approx(-P * L**3 / (12 * sec.EI * n**2), rel=1e-4)
     rates = np.log2(np.array(errors[:-1]) / errors[1:])
-    assert np.all(np.abs(rates - 2) < 0.05)
-    assert errors[-1] < 3e-4
+    assert np.all(np.abs(rates - 2) < 0.01)
+    assert abs(errors[-1]) < 3e-4 * exact
 
 
 @pytest.mark.parametrize("alpha", [2.0, 10.0])
@@ -281,6 +282,7 @@ def test_network_commands(tmp_path, capsys):
     main(["network", "load", str(out / "network.json"), "--test", "shear", "--strain", "0.3", "--quiet",
           "--out", str(out)])
     res = json.loads((out / "shear.json").read_text())
+    assert (out / "shear_displacement.bp").is_dir() and (out / "shear_fibres.bp").is_dir()
     assert res["max_strain"] == 0.3 and res["strain"][-1] == pytest.approx(0.3)
     assert res["fibre"] == {"E": 300.0, "r": 0.25, "nu": 0.3} and res["thickness"] == pytest.approx(9.4688, rel=1e-4)
     main(["network", "fit", str(out / "network.json"), "--strain", "0.3", "--quiet", "--out", str(out)])

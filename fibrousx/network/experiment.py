@@ -56,7 +56,9 @@ def load_test(network, section, test, *, element_size=None, min_elements=2, log=
             log(f"  {test.mode} {step.load * test.strain:7.4f}  {'ok ' if step.converged else 'cut'}"
                 f"  {step.iterations:2d} its  {step.seconds:6.2f} s")
 
-    stepping = {"initial_increment": 0.02, "max_increment": 0.04, "min_increment": 2e-3, **stepping}
+    # a network takes ~10 Newton iterations per easy step (more than a continuum)
+    stepping = {"initial_increment": 0.02, "max_increment": 0.04, "min_increment": 2e-3, "easy_iterations": 10,
+                **stepping}
     steps = model.solve(set_load, report=report, **stepping)
     after = state(model)
     results = {
@@ -86,3 +88,23 @@ def fit_continuum(uniaxial, shear):
     g0 = shear["stress"][1] / shear["strain"][1]
     return fit(data, free=("lambda_c", "chi", "m", "E_b", "nu"),
                initial={"lambda_c": 1.05, "chi": 1.0, "m": 2.0, "E_b": 3 * g0, "nu": 0.3})
+
+
+def write_fields(model, out, stem, threshold=0.01):
+    """ParaView (VTX) files of the current state: ``stem_displacement.bp``
+    (u_x, u_y, θ at the nodes; warp by the first two) and ``stem_fibres.bp``
+    (axial strain per element and the aligned family, ε > ``threshold``)."""
+    import dolfinx.fem
+    import dolfinx.io
+
+    eps = model.axial_strain()
+    V0 = dolfinx.fem.functionspace(model.mesh, ("DG", 0))
+    cells = V0.dofmap.list[:, 0]
+    fields = []
+    for name, values in (("axial_strain", eps), ("aligned", (eps > threshold).astype(float))):
+        f = dolfinx.fem.Function(V0, name=name)
+        f.x.array[cells] = values
+        fields.append(f)
+    for suffix, functions in (("displacement", [model.w]), ("fibres", fields)):
+        with dolfinx.io.VTXWriter(model.mesh.comm, str(out / f"{stem}_{suffix}.bp"), functions, engine="BP4") as w:
+            w.write(0.0)

@@ -116,13 +116,12 @@ class BeamModel:
                 self.energy -= ufl.dot(P, u) * ds(i + 1)
         # Pseudo-transient damping, zero except in relax(): ½ c |w − w_prev|²
         # at the Gauss point (rotations weighted by the element size squared).
-        # Same quadrature as the energy: with DOLFINx 0.9 a term of another
-        # degree left the Jacobian inconsistent with the residual (4 %, measured).
+        # Same quadrature as the energy: in a form that also held a degree-2
+        # integral, DOLFINx 0.9's Jacobian missed 4 % of the residual's derivative.
         self.viscosity = const(0.0)
         self.w_previous = dolfinx.fem.Function(self.V)
-        dn = ufl.dx(domain=self.mesh, metadata={"quadrature_degree": 1})
         dw_ = self.w - self.w_previous
-        damping = 0.5 * self.viscosity * (dw_[0] ** 2 + dw_[1] ** 2 + h**2 * dw_[2] ** 2) * dn
+        damping = 0.5 * self.viscosity * (dw_[0] ** 2 + dw_[1] ** 2 + h**2 * dw_[2] ** 2) * dx
         self.energy += damping
         self._dissipation = compat.form(2 * damping)  # c |Δw|²: work of the viscous forces over a step
         #: damping coefficient of relax(): the bending stiffness EI/ℓ⁴ (per

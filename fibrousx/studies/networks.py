@@ -20,9 +20,8 @@ import numpy as np
 
 from fibrousx import plotting
 from fibrousx.fit import write_csv
-from fibrousx.network import experiment, graph, io, loading
+from fibrousx.network import experiment, graph, io, loading, measures
 from fibrousx.network.beam import BeamSection
-from fibrousx.network.measures import principal_direction
 from fibrousx.network.sizing import Concentration
 from fibrousx.results import write_json
 
@@ -31,8 +30,8 @@ FIBRE = {"E": 300.0, "nu": 0.3}
 #: Fibre length (µm): about ten mesh sizes at 3 mg/ml (ℓ_c = 14.9 µm).
 FIBRE_LENGTH = 150.0
 #: Window (µm), elements per mesh size, seeds.
-SIZES = {"quick": {"window": 150.0, "per_mesh_size": 3, "seeds": (1,)},
-         "full": {"window": 300.0, "per_mesh_size": 4, "seeds": (1, 2, 3)}}
+SIZES = {"quick": {"window": 150.0, "per_mesh_size": 3, "seeds": (1, 2)},
+         "full": {"window": 300.0, "per_mesh_size": 4, "seeds": (1, 2, 3, 4, 5)}}
 CONCENTRATIONS = (2.0, 3.0, 4.0, 5.0)
 #: Fig. 1d's fit to the paper's discrete simulations.
 PAPER_FIT = {"lambda_c": 1.05, "chi": 0.17, "m": 1.4, "E_b": 10.0, "nu": 0.49}
@@ -74,9 +73,9 @@ def fig1ab(out, size, log):
                      title="Fig. 1a: 3 mg/ml network", window=(net.width, net.height))
     plotting.network(out / "fig1b.png", after, red=red,
                      histogram=(res["after"]["histogram_deg"], res["after"]["histogram_density"]),
-                     arrow_deg=principal_direction(F),
+                     arrow_deg=measures.principal_direction(F),
                      title="Fig. 1b: after 50 % shear (red: axial strain > 1 %)")
-    return {"network": net.info, "imposed_principal_stretch_angle_deg": principal_direction(F), **_summary(res)}, res
+    return {"network": net.info, "imposed_principal_stretch_angle_deg": measures.principal_direction(F), **_summary(res)}, res
 
 
 def fig1d(out, size, log, shear):
@@ -98,36 +97,43 @@ def fig1d(out, size, log, shear):
             "uniaxial": _summary(uni), "fit_success": result.success}
 
 
+def ensemble(results, points=51):
+    """Seed average of shear results on a common strain grid: (strain,
+    mean stress, mean stretching fraction of the stored energy)."""
+    strain = np.linspace(0.0, MAX_STRAIN, points)
+    stress = np.mean([np.interp(strain, r["strain"], r["stress"]) for r in results], axis=0)
+    frac = np.mean([np.interp(strain[1:], r["strain"][1:], r["stretching_fraction"][1:]) for r in results], axis=0)
+    return strain, stress, np.concatenate([[np.nan], frac])
+
+
 def concentration_study(out, size, log):
-    rows = []
+    """Shear at each concentration, several seeds: the seed-averaged curve's
+    initial modulus (secant to 1 %), knee strain (tangent 10× the initial) and
+    the strain where stretching carries half the stored energy."""
+    rows, mean, series = [], {}, []
     for rho_c in CONCENTRATIONS:
+        results = []
         for seed in size["seeds"]:
             net, section, conc = build(rho_c, size, seed)
             _, res = run_test(net, section, conc, "shear", size, log)
-            write_csv(out / f"shear_{rho_c:g}mgml_seed{seed}.csv", res["strain"], res["stress"])
-            s = _summary(res)
-            rows.append({"rho_c": rho_c, "seed": seed, "mesh_size_um": conc.mesh_size,
-                         "initial_modulus_kPa": s["initial_modulus_kPa"], "knee_strain": s["knee_strain"],
-                         "stretching_dominated_strain": s["stretching_dominated_strain"],
-                         "stress_at_50_percent_kPa": s["stress_at_max_strain_kPa"], "elements": s["elements"],
-                         "seconds": s["seconds"]})
-    by = {}
-    for r in rows:
-        by.setdefault(r["rho_c"], []).append(r)
-    mean = {rho: {k: float(np.mean([r[k] for r in rs])) for k in ("initial_modulus_kPa", "knee_strain",
-                                                                   "stretching_dominated_strain",
-                                                                   "stress_at_50_percent_kPa")}
-            for rho, rs in by.items()}
-    series = []
-    for rho, rs in by.items():
-        import csv
-
-        with (out / f"shear_{rho:g}mgml_seed{rs[0]['seed']}.csv").open() as fh:
-            table = np.array([[float(a), float(b)] for a, b in list(csv.reader(fh))[1:]])
-        series.append((f"{rho:g} mg/ml", table[1:, 0], table[1:, 1], "-"))
-    plotting.stress_strain(out / "concentration.png", series, title="App. A: simple shear at 2–5 mg/ml",
+            write_csv(out / f"shear_{rho_c:g}mgml_seed{seed}.csv", res["strain"], res["stress"],
+                      {"stretching_fraction": res["stretching_fraction"]})
+            results.append(res)
+            rows.append({"rho_c": rho_c, "seed": seed, "mesh_size_um": conc.mesh_size, "elements": res["elements"],
+                         "seconds": res["seconds"], "stabilised_steps": res["stabilised_steps"],
+                         "stress_at_50_percent_kPa": float(res["stress"][-1]),
+                         "stretching_dominated_strain": res["stretching_dominated_strain"]})
+        strain, stress, frac = ensemble(results)
+        write_csv(out / f"shear_{rho_c:g}mgml_mean.csv", strain, stress, {"stretching_fraction": frac})
+        mean[f"{rho_c:g}"] = {"initial_modulus_kPa": float(stress[1] / strain[1]),
+                              "knee_strain": measures.knee_strain(strain, stress),
+                              "stretching_dominated_strain": measures.crossing(strain, frac, 0.5),
+                              "stress_at_50_percent_kPa": float(stress[-1]), "seeds": len(results)}
+        series.append((f"{rho_c:g} mg/ml", strain[1:], stress[1:], "-"))
+    plotting.stress_strain(out / "concentration.png", series,
+                           title=f"App. A: simple shear, mean of {len(size['seeds'])} networks",
                            xlabel="shear strain", ylabel="nominal shear stress (kPa)", logy=True)
-    return {"cases": rows, "mean": {f"{k:g}": v for k, v in mean.items()}}
+    return {"cases": rows, "mean": mean}
 
 
 def run(out, quick=False) -> dict:
