@@ -192,7 +192,8 @@ def _network_test(net, mode, args, thickness, out):
                                       log=None if args.quiet else print)
     write_csv(out / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
     experiment.write_fields(model, out, mode)
-    write_json(out / f"{mode}.json", {"fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
+    write_json(out / f"{mode}.json", {"network": str(args.network), "network_info": net.info,
+                                      "fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
                                       "element_size": h, **res})
     plotting.network(out / f"{mode}.png", model.cell_points(), red=model.axial_strain() > 0.01,
                      histogram=(res["after"]["histogram_deg"], res["after"]["histogram_density"]),

@@ -28,6 +28,10 @@ def _fmt(x, digits=3):
     return f"{x:.{digits}g}"
 
 
+def _reached(x):
+    return "not reached" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
+
+
 def _differs(ours, paper):
     """'+12 % against the paper' (empty where ours is undefined)."""
     if ours is None or (isinstance(ours, float) and math.isnan(ours)):
@@ -52,7 +56,7 @@ def headline_rows(d: Path) -> list[dict]:
                 "under 50 % shear the orientation distribution peaks near the tensile direction",
                 "peak close to 45°",
                 f"histogram peak {b['peak_deg']:.0f}° → {a['peak_deg']:.0f}°; fibres > 1 % strain along "
-                f"{a.get('aligned_fibre_angle_deg', float('nan')):.0f}° ({100 * a['aligned_length_fraction']:.0f} % of "
+                f"{_fmt(a.get('aligned_fibre_angle_deg'), 2)}° ({100 * a['aligned_length_fraction']:.0f} % of "
                 f"the length); order {b['order_parameter']:.2f} → {a['order_parameter']:.2f}",
                 f"the principal stretch of γ = 0.5 lies at {ab['imposed_principal_stretch_angle_deg']:.0f}° "
                 "(45° only as γ → 0)",
@@ -76,10 +80,10 @@ def headline_rows(d: Path) -> list[dict]:
                 "App. A",
                 "denser gels: higher initial stiffness, smaller knee strain",
                 "qualitative (2–5 mg/ml)",
-                "; ".join(f"{k} mg/ml: G0 {v['initial_modulus_kPa']:.2g} kPa, knee {_fmt(v['knee_strain'])}, "
-                          f"stretching-dominated from {_fmt(v['stretching_dominated_strain'])}" for k, v in conc.items()),
-                "seed-averaged curves; knee: tangent 10× the initial (secant to 1 %) one; stretching-dominated: "
-                "stretching stores half the energy",
+                "; ".join(f"{k} mg/ml: G0 {v['initial_modulus_kPa']:.2g} kPa, knee (stretching stores half the "
+                          f"energy) {_reached(v['stretching_dominated_strain'])}" for k, v in conc.items()),
+                "seed-averaged curves; the tangent reaches 10× its initial value at "
+                + ", ".join(_reached(v["knee_strain"]) for v in conc.values()),
             )
         )
     f2 = _load(d, "fig2")

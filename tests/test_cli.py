@@ -123,10 +123,26 @@ def test_fig6_and_fig7(quick_reproduction):
     assert f7["matrix_range_10_percent_over_R"] > 8
 
 
+def test_networks_align_stiffen_and_fit(quick_reproduction):
+    """Fig. 1a–b, 1d and App. A from the quick networks: shear orders the
+    fibres, denser gels are stiffer and stretch earlier, the fit has a knee."""
+    res = json.loads((quick_reproduction / "networks" / "results.json").read_text())
+    ab = res["fig1ab"]
+    assert ab["after"]["order_parameter"] > ab["before"]["order_parameter"] + 0.1
+    assert ab["dissipated_to_stored_energy"] < 0.01
+    mean = res["concentration"]["mean"]
+    assert mean["5"]["initial_modulus_kPa"] > 3 * mean["2"]["initial_modulus_kPa"]
+    assert mean["5"]["stretching_dominated_strain"] < mean["2"]["stretching_dominated_strain"]
+    fit = res["fig1d"]["fitted"]
+    assert res["fig1d"]["fit_success"] and 1.0 < fit["lambda_c"] < 1.3
+    for name in ("fig1a.png", "fig1b.png", "fig1d_network.png", "concentration.png"):
+        assert (quick_reproduction / "networks" / name).stat().st_size > 10_000
+
+
 def test_report_table_is_complete_and_finite(quick_reproduction):
     text = (quick_reproduction / "report.md").read_text()
     rows = [ln for ln in text.splitlines() if ln.startswith("| ") and not ln.startswith(("| Fig.", "| ---"))]
-    assert {r.split("|")[1].strip() for r in rows} == {"2a", "3e", "4", "5g", "5h", "6", "7"}
+    assert {r.split("|")[1].strip() for r in rows} == {"1a–b", "1d", "App. A", "2a", "3e", "4", "5g", "5h", "6", "7"}
     assert "nan" not in text.lower().replace("beyond the domain", "")
     html_page = (quick_reproduction / "report.html").read_text()
     assert html_page.count("data:image/png;base64") >= 10

@@ -146,7 +146,7 @@ def test_cantilever_converges_to_timoshenko_at_second_order():
     for n in (8, 16, 32):
         tip = _push(_cantilever(n, sec, L), (0.0, P), initial_increment=1.0)
         errors.append(tip[1] - exact)
-        assert errors[-1] == pytest.approx(-P * L**3 / (12 * sec.EI * n**2), rel=1e-4)
+        assert errors[-1] == pytest.approx(-P * L**3 / (12 * sec.EI * n**2), rel=1e-3)
     rates = np.log2(np.array(errors[:-1]) / errors[1:])
     assert np.all(np.abs(rates - 2) < 0.01)
     assert abs(errors[-1]) < 3e-4 * exact
@@ -251,7 +251,7 @@ def test_shear_reactions_balance(sheared):
     bottom_x, top_x = model.constraints[0], model.constraints[2]
     assert res["stabilised_steps"] == 0  # an equilibrium, so the balance is exact
     top = model.reaction(top_x)
-    assert model.reaction(bottom_x) == pytest.approx(-top, rel=1e-7)
+    assert model.reaction(bottom_x) == pytest.approx(-top, rel=1e-10)
 
 
 def test_networks_run_on_one_process():

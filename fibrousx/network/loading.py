@@ -35,6 +35,9 @@ class WindowTest:
     thickness: float = 1.0
     mode = ""
     driven = ""  # the component the top grip's strain drives
+    bottom_held = ()  # components held at zero on the bottom grip
+    top_held = ()  # ... and on the top grip
+    anchored = False
 
     def __post_init__(self):
         if not (math.isfinite(self.strain) and 0 < self.strain <= 2):
@@ -48,11 +51,12 @@ class WindowTest:
         bottom, top = net.on_edge("bottom"), net.on_edge("top")
         if not bottom.any() or not top.any():
             raise NetworkError("no fibre reaches the bottom and the top of the window")
-        held = self._bottom_components(net, bottom)
-        for nodes, comp in held:
-            model.constrain(nodes, comp)
+        for comp in self.bottom_held:
+            model.constrain(bottom, comp)
+        if self.anchored:  # the leftmost bottom node holds the rigid translation along x
+            model.constrain([np.flatnonzero(bottom)[np.argmin(net.nodes[bottom, 0])]], "ux")
         moving = model.constrain(top, self.driven)
-        for comp in self._top_fixed():
+        for comp in self.top_held:
             model.constrain(top, comp)
         if self.clamped:
             model.constrain(bottom | top, "theta")
@@ -70,28 +74,13 @@ class WindowTest:
 @dataclass(frozen=True, kw_only=True)
 class SimpleShear(WindowTest):
     strain: float = 0.5
-    mode = "shear"
-    driven = "ux"
-
-    def _bottom_components(self, net, bottom):
-        return [(bottom, "ux"), (bottom, "uy")]
-
-    def _top_fixed(self):
-        return ("uy",)
+    mode, driven, bottom_held, top_held, anchored = "shear", "ux", ("ux", "uy"), ("uy",), False
 
 
 @dataclass(frozen=True, kw_only=True)
 class UniaxialTension(WindowTest):
     strain: float = 0.5
-    mode = "uniaxial"
-    driven = "uy"
-
-    def _bottom_components(self, net, bottom):
-        anchor = np.flatnonzero(bottom)[np.argmin(net.nodes[bottom, 0])]
-        return [(bottom, "uy"), ([anchor], "ux")]
-
-    def _top_fixed(self):
-        return ()
+    mode, driven, bottom_held, top_held, anchored = "uniaxial", "uy", ("uy",), (), True
 
 
 TESTS = {"shear": SimpleShear, "uniaxial": UniaxialTension}
