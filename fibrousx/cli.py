@@ -136,15 +136,27 @@ def _network_section(args):
 
 
 def cmd_network(args):
+    from mpi4py import MPI
+
     from fibrousx.network import graph, io
     from fibrousx.network.sizing import Concentration, NetworkError
     from fibrousx.solver import ConvergenceError
+
+    if MPI.COMM_WORLD.size > 1:
+        raise SystemExit("fibrousx network: networks are solved on one process; run it without mpirun")
+    if args.action != "generate" and not args.network:
+        raise SystemExit(f"fibrousx network {args.action}: give the NETWORK.json to {args.action}")
+    for name in ("thickness", "element_size"):
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            raise SystemExit(f"fibrousx network: --{name.replace('_', '-')} must be positive, got {value}")
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     try:
         if args.action == "generate":
-            conc = Concentration(rho_c=args.concentration, r=args.radius) if args.fibres is None else None
+            rho_c = 3.0 if args.concentration is None else args.concentration
+            conc = Concentration(rho_c=rho_c, r=args.radius) if args.fibres is None else None
             net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
                                        seed=args.seed)
             io.save(net, out / "network.json")
@@ -158,8 +170,14 @@ def cmd_network(args):
             print(f"wrote {out / 'network.json'} and {out / 'network.png'}")
             return
         net = io.load(args.network)
-        thickness = args.thickness or (Concentration(rho_c=args.concentration, r=args.radius).thickness
-                                       if args.concentration else 1.0)
+        if args.thickness:
+            thickness = args.thickness
+        elif args.concentration is not None:
+            thickness = Concentration(rho_c=args.concentration, r=args.radius).thickness
+        elif "thickness" in net.info:
+            thickness = net.info["thickness"]
+        else:
+            raise NetworkError(f"{args.network} has no concentration: give --thickness (µm) or --concentration")
         modes = ("uniaxial", "shear") if args.action == "fit" else (args.test,)
         curves = {mode: _network_test(net, mode, args, thickness, out) for mode in modes}
     except (NetworkError, ConvergenceError, ValueError) as exc:
@@ -259,7 +277,8 @@ def build_parser():
     n.add_argument("action", choices=("generate", "load", "fit"),
                    help="generate a random network; load it in one test; fit FibrousWang to uniaxial + shear")
     n.add_argument("network", nargs="?", help="NETWORK.json (load, fit)")
-    n.add_argument("--concentration", type=float, default=3.0, help="collagen mg/ml (default 3)")
+    n.add_argument("--concentration", type=float,
+                   help="collagen mg/ml (generate: default 3; load, fit: the network file's, for the layer thickness)")
     n.add_argument("--fibres", type=int, help="number of fibres instead of a concentration")
     n.add_argument("--window", type=float, default=150.0, help="window size, µm (default 150)")
     n.add_argument("--fibre-length", type=float, default=150.0, help="µm (default 150)")

@@ -106,7 +106,7 @@ class FitResult:
         return "\n".join(lines)
 
 
-def fit(datasets, free=("lambda_c", "chi", "m"), fixed=None, initial=None) -> FitResult:
+def fit(datasets, free=("lambda_c", "chi", "m"), fixed=None, initial=None, max_nfev=None) -> FitResult:
     """Fit FibrousWang parameters ``free`` to ``datasets``.
 
     ``fixed`` holds the other parameters (E_b and nu at least, unless freed);
@@ -139,7 +139,7 @@ def fit(datasets, free=("lambda_c", "chi", "m"), fixed=None, initial=None) -> Fi
 
     lo, hi = zip(*(BOUNDS[k] for k in free))
     x0 = np.clip([start[k] for k in free], np.array(lo) + 1e-9, np.array(hi) - 1e-9)
-    sol = least_squares(residual, x0, bounds=(lo, hi), x_scale="jac", diff_step=1e-6)
+    sol = least_squares(residual, x0, bounds=(lo, hi), x_scale="jac", diff_step=1e-6, max_nfev=max_nfev)
     dof = max(n_points - len(free), 1)
     s2 = 2 * sol.cost / dof
     JtJ = sol.jac.T @ sol.jac

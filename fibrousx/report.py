@@ -69,10 +69,11 @@ def headline_rows(d: Path) -> list[dict]:
                 "FibrousWang fitted to network uniaxial + shear curves",
                 "λc 1.05, χ 0.17, m 1.4, E_b 10 kPa, ν 0.49",
                 f"λc {fit['lambda_c']:.3g}, χ {fit['chi']:.3g}, m {fit['m']:.3g}, E_b {fit['E_b']:.3g} kPa, "
-                f"ν {fit['nu']:.3g}",
-                "our slender fibres (r = 0.25 µm, mesh size 15 µm) make a bending-dominated network that "
-                "stiffens ~10³×, hence a tiny E_b and a large χ; stresses depend on the unstated 3D → 2D "
-                "conversion (layer thickness = fibre spacing)",
+                f"ν {fit['nu']:.3g}; fibre phase E_f {fd['fibre_modulus_E_f_kPa']:.3g} kPa (paper's "
+                f"{fd['paper_fibre_modulus_E_f_kPa']:.3g})",
+                "λc and m agree; our slender fibres (r = 0.25 µm, mesh size 15 µm) make a bending-dominated "
+                "network that stiffens ~10³×, so E_b is only bounded above (χ and E_b trade off, E_f is fixed) "
+                "and stresses depend on the unstated 3D → 2D conversion (layer thickness = fibre spacing)",
             )
         )
         rows.append(

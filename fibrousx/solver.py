@@ -124,14 +124,16 @@ class NewtonSolver:
         user = {k[len(prefix):]: v for k, v in db.getAll().items()
                 if k.startswith(prefix) and not k[len(prefix):][:1].isdigit()}
         defaults = default_options(gdim, linear)
-        self._options = {**defaults, **user, **(options or {})}
+        self._options = {**defaults, **(options or {}), **user}
         for k, v in self._options.items():
             db[self.prefix + k] = v
-        # Our defaults leave the options database with the solver (so PETSc
-        # does not report the ones a solver type ignores); options the user
-        # gave stay, and PETSc reports them at exit if nothing used them.
-        mine = [self.prefix + k for k in defaults if k not in user and k not in (options or {})]
-        self._cleanup = weakref.finalize(self, _forget_options, mine)
+        # The private copies leave the options database with the solver (so
+        # PETSc does not report the ones a solver type ignores, and no later
+        # solver mistakes them for the user's); the user's own options stay,
+        # read once here so PETSc does not call them unused.
+        self._cleanup = weakref.finalize(self, _forget_options, [self.prefix + k for k in self._options])
+        for k in user:
+            db.getString(prefix + k)
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(self.prefix)
         self.snes.setFunction(self._residual, self.b)

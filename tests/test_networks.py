@@ -63,9 +63,12 @@ def test_merging_welds_close_crossings():
     raw = graph.random_network(150.0, 150.0, concentration=Concentration(rho_c=5.0), seed=1, prune_network=False,
                                merge_distance=0)
     merged = graph.merge_nodes(raw, 0.5)
-    assert merged.info["nodes_merged"] > 0
-    assert (raw.lengths < 0.5).any() and merged.lengths.min() >= 0.5
+    assert merged.info["nodes_merged"] > 0 and (raw.lengths < 0.5).any()
     assert len(merged.nodes) == len(raw.nodes) - merged.info["nodes_merged"]
+    assert np.all(merged.degree() > 0)
+    # no fibre is lost but the bits inside merged groups (up to the shifts of the merged nodes)
+    assert merged.total_length + merged.info["length_merged_away"] == pytest.approx(raw.total_length, rel=5e-3)
+    assert merged.info["length_merged_away"] < 0.5 * merged.info["nodes_merged"] * 2
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -162,7 +165,7 @@ def test_large_rotation_cantilever_matches_the_elastica(alpha):
     L = 100.0
     tip = _push(_cantilever(64, sec, L), (0.0, alpha * sec.EI / L**2), initial_increment=0.25)
     x, y = elastica.tip_position(alpha)
-    assert np.hypot((L + tip[0]) / L - x, tip[1] / L - y) < 0.005 * np.hypot(x, y)
+    assert np.hypot((L + tip[0]) / L - x, tip[1] / L - y) < 2e-4 * np.hypot(x, y)  # issue: 0.5 %; ours ~2e-5
     assert elastica.tip_position(1.0) == pytest.approx((0.94357, 0.30172), abs=1e-4)  # Bisshopp & Drucker 1945
 
 
@@ -210,12 +213,14 @@ def test_triangular_lattice_has_its_affine_moduli():
     assert bend.sum() > 0.02 * stretch.sum()
     # one-point elements are slightly stiff in antisymmetric bending, O(1/n²)
     assert 0 < errors[1] < 0.005 and errors[0] / errors[1] == pytest.approx(4, rel=0.1)
-    # the infinite lattice's μ from the same bond energies, equally weighted directions
-    three = np.radians([0.0, 60.0, 120.0])
-    per_bond = (0.5 * sec.EA / a * (a * g / 2 * np.sin(2 * three)) ** 2
-                + 6 * sec.EI * (g / 2 * np.cos(2 * three)) ** 2 / (a * (1 + Phi))).mean()
-    mu = math.sqrt(3) / 4 * sec.EA / a + 3 * math.sqrt(3) * sec.EI / (a**3 * (1 + Phi))
-    assert per_bond / (math.sqrt(3) / 6 * a**2) / (g**2 / 2) == pytest.approx(mu, rel=1e-12)
+    # the lattice's three bond directions are its fibres: one id per straight line
+    net = graph.triangular_lattice(10.0, 6, 6)
+    mid = 0.5 * (net.nodes[net.edges[:, 0]] + net.nodes[net.edges[:, 1]])
+    for angle in (0.0, 60.0, 120.0):
+        along = np.isclose(net.orientations(), angle)
+        normal = np.array([-np.sin(np.radians(angle)), np.cos(np.radians(angle))])
+        lines = np.unique(np.round(mid[along] @ normal, 6))
+        assert len(np.unique(net.fibre[along])) == len(lines) > 1
 
 
 @pytest.fixture(scope="module")
@@ -254,6 +259,50 @@ def test_shear_reactions_balance(sheared):
     assert model.reaction(bottom_x) == pytest.approx(-top, rel=1e-10)
 
 
+def test_point_loads_reach_their_nodes_and_only_free_ends():
+    """Two free ends, two different forces; a load at a crosslink is refused."""
+    from fibrousx.network.graph import Network
+    from fibrousx.network.model import BeamModel
+
+    sec = BeamSection(E=300.0, r=0.5)
+    nodes = np.array([[0.0, 0.0], [50.0, 0.0], [100.0, 0.0], [50.0, 50.0]])
+    net = Network(nodes, np.array([[0, 1], [1, 2], [1, 3]]), np.array([0, 0, 1]), 100.0, 100.0)
+    model = BeamModel(net, sec, element_size=5.0, loaded_nodes=[2, 3])
+    for comp in ("ux", "uy", "theta"):
+        model.constrain([0, 1], comp)  # two cantilevers from the clamped crosslink 1
+    model.forces[0].value[:] = (1e-3 * sec.EA, 0.0)  # pull node 2 along its branch (x)
+    model.forces[1].value[:] = (0.0, 2e-3 * sec.EA)  # pull node 3 along its branch (y)
+    model.solve(lambda t: None, initial_increment=1.0)
+    u = model.node_values()[0]
+    assert u[2] == pytest.approx((1e-3 * 50.0, 0.0), abs=1e-9)  # each branch stretches by P L / EA
+    assert u[3] == pytest.approx((0.0, 2e-3 * 50.0), abs=1e-9)
+    with pytest.raises(NetworkError, match="free fibre ends"):
+        BeamModel(net, sec, element_size=5.0, loaded_nodes=[1])
+
+
+def test_malformed_network_files_are_refused(tmp_path):
+    import json
+
+    from fibrousx.network import io
+
+    good = graph.triangular_lattice(1.0, 3, 3)
+    io.save(good, tmp_path / "n.json")
+    assert len(io.load(tmp_path / "n.json").edges) == len(good.edges)
+    data = json.loads((tmp_path / "n.json").read_text())
+    for change, message in (([1, 2], "not a network file"), ({**data, "fibre": [0]}, "fibre ids for"),
+                            ({k: v for k, v in data.items() if k != "edges"}, "missing"),
+                            ({**data, "edges": [[0, 99]]}, "does not exist")):
+        (tmp_path / "bad.json").write_text(json.dumps(change))
+        with pytest.raises(NetworkError, match=message):
+            io.load(tmp_path / "bad.json")
+
+
+def test_transition_strain_when_stretching_from_the_start():
+    assert measures.crossing([0.0, 0.01, 0.02], [np.nan, 0.6, 0.7], 0.5) == 0.0
+    assert measures.crossing([0.0, 0.01, 0.02], [np.nan, 0.2, 0.6], 0.5) == pytest.approx(0.0175)
+    assert np.isnan(measures.crossing([0.0, 0.01], [np.nan, 0.2], 0.5))
+
+
 def test_networks_run_on_one_process():
     from mpi4py import MPI
 
@@ -285,12 +334,15 @@ def test_network_commands(tmp_path, capsys):
     assert (out / "shear_displacement.bp").is_dir() and (out / "shear_fibres.bp").is_dir()
     assert res["max_strain"] == 0.3 and res["strain"][-1] == pytest.approx(0.3)
     assert res["fibre"] == {"E": 300.0, "r": 0.25, "nu": 0.3} and res["thickness"] == pytest.approx(9.4688, rel=1e-4)
+    assert res["network_info"]["rho_c"] == 3.0  # the layer thickness came from the network file
     main(["network", "fit", str(out / "network.json"), "--strain", "0.3", "--quiet", "--out", str(out)])
     fitted = json.loads((out / "fit.json").read_text())["values"]
     assert set(fitted) == {"lambda_c", "chi", "m", "E_b", "nu"} and fitted["lambda_c"] > 1
     for argv, message in ((["network", "load", str(tmp_path / "none.json")], "no such file"),
                           (["network", "generate", "--concentration", "-1", "--out", str(out)], "rho_c must be"),
                           (["network", "generate", "--fibres", "3", "--fibre-length", "5", "--out", str(out)],
-                           "no cluster")):
+                           "no cluster"),
+                          (["network", "load"], "give the NETWORK.json"),
+                          (["network", "load", str(out / "network.json"), "--thickness", "0"], "must be positive")):
         with pytest.raises(SystemExit, match=message):
             main(argv)

@@ -70,7 +70,8 @@ def load_test(network, section, test, *, element_size=None, min_elements=2, log=
         "steps": int(sum(s.converged for s in steps)), "cutbacks": int(sum(not s.converged for s in steps)),
         "seconds": time.perf_counter() - tic,
         "stabilised_steps": model.stabilised_steps,
-        "dissipated_to_stored_energy": model.dissipated_energy / model.strain_energy(),
+        "dissipated_to_stored_energy": model.dissipated_energy / max(model.strain_energy(), 1e-300),
+        "max_imbalance_of_stabilised_steps": model.max_imbalance,
         "stretching_fraction": np.array(curve["stretching_fraction"]),
         "knee_strain": measures.knee_strain(curve["strain"], curve["stress"]),
         "stretching_dominated_strain": measures.crossing(curve["strain"], curve["stretching_fraction"], 0.5),
@@ -87,7 +88,7 @@ def fit_continuum(uniaxial, shear):
     data = [Dataset(r["mode"], r["strain"], r["stress"], "nominal", f"network {r['mode']}") for r in (uniaxial, shear)]
     g0 = shear["stress"][1] / shear["strain"][1]
     return fit(data, free=("lambda_c", "chi", "m", "E_b", "nu"),
-               initial={"lambda_c": 1.05, "chi": 1.0, "m": 2.0, "E_b": 3 * g0, "nu": 0.3})
+               initial={"lambda_c": 1.05, "chi": 1.0, "m": 2.0, "E_b": 3 * g0, "nu": 0.3}, max_nfev=3000)
 
 
 def write_fields(model, out, stem, threshold=0.01):

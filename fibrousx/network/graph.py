@@ -10,6 +10,7 @@ share its displacement and rotation.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -119,8 +120,9 @@ def from_segments(p0, p1, width, height, info=None) -> Network:
 
 def merge_nodes(net: Network, distance: float) -> Network:
     """Weld nodes closer than ``distance`` into one at their mean position
-    (fibres that touch there: crossings within a fibre diameter); segments
-    between merged nodes vanish, nodes on the window's edges stay on them."""
+    (fibres that touch there: crossings within a fibre diameter; chains of
+    close nodes merge as one group); segments inside a group vanish (their
+    length is reported), nodes on the window's edges stay on them."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
@@ -136,14 +138,17 @@ def merge_nodes(net: Network, distance: float) -> Network:
     for side, k, value in (("bottom", 1, 0.0), ("top", 1, net.height), ("left", 0, 0.0), ("right", 0, net.width)):
         nodes[label[net.on_edge(side)], k] = value
     edges = label[net.edges]
-    keep = edges[:, 0] != edges[:, 1]
-    edges, first = np.unique(np.sort(edges[keep], axis=1), axis=0, return_index=True)
-    return Network(nodes, edges, net.fibre[keep][first], net.width, net.height,
-                   {**net.info, "nodes_merged": int(n - len(nodes))})
+    keep = edges[:, 0] != edges[:, 1]  # segments inside a merged group vanish; parallel ones stay
+    used = np.unique(edges[keep])
+    index = -np.ones(len(nodes), dtype=int)
+    index[used] = np.arange(len(used))
+    return Network(nodes[used], index[edges[keep]], net.fibre[keep], net.width, net.height,
+                   {**net.info, "nodes_merged": int(n - len(used)),
+                    "length_merged_away": float(net.lengths[~keep].sum())})
 
 
 def random_network(width, fibre_length, *, n_fibres=None, concentration: Concentration | None = None,
-                   seed=0, prune_network=True, merge_distance=0.5) -> Network:
+                   seed=0, prune_network=True, merge_distance=None) -> Network:
     """Random straight fibres of length ``fibre_length`` crossing the square
     window [0, width]² (µm), either ``n_fibres`` of them or as many as
     ``concentration`` asks for (:class:`Concentration`).
@@ -152,12 +157,13 @@ def random_network(width, fibre_length, *, n_fibres=None, concentration: Concent
     side and orientations uniform, so the fibre density is uniform inside the
     window (a window cut out of an infinite network); fibres are cut at the
     window's edges.  Crossings closer than ``merge_distance`` (µm; default
-    one fibre diameter, 0.5) are one crosslink (:func:`merge_nodes`).  With
+    one fibre diameter, 2r, or 0.5 µm without a concentration) are one
+    crosslink (:func:`merge_nodes`).  With
     ``prune_network``, dangling ends and clusters that do not connect the
     bottom edge to the top are removed (:func:`prune`).
     """
     for name, value in (("width", width), ("fibre_length", fibre_length)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
             raise NetworkError(f"{name} must be a positive number, got {value!r}")
     span = width + fibre_length
     if (n_fibres is None) == (concentration is None):
@@ -176,10 +182,15 @@ def random_network(width, fibre_length, *, n_fibres=None, concentration: Concent
     p1 = a[inside] + s1[inside, None] * (b - a)[inside]
     info = {"seed": int(seed), "fibres_placed": int(n_fibres), "fibre_length": float(fibre_length),
             "length_per_area": float(n_fibres * fibre_length / span**2)}
+    if concentration is not None:
+        info.update(rho_c=concentration.rho_c, r=concentration.r, thickness=concentration.thickness,
+                    mesh_size=concentration.mesh_size)
     if not inside.any():
         raise NetworkError(f"none of the {n_fibres} fibres enters the {width:g} µm window")
     net = from_segments(p0, p1, width, width, info)
-    if merge_distance:
+    if merge_distance is None:
+        merge_distance = 2 * concentration.r if concentration is not None else 0.5
+    if merge_distance > 0:
         net = merge_nodes(net, merge_distance)
     return prune(net) if prune_network else net
 
@@ -201,12 +212,12 @@ def triangular_lattice(spacing, columns, rows) -> Network:
         if jj + 1 < rows:
             shift = jj % 2  # odd rows sit half a spacing to the right
             for ii in range(columns):
-                for di, family in ((shift - 1, 1), (shift, 2)):  # up-left, up-right
+                # x/(s/2) = 2 ii + shift is constant ± j along the 60° and 120° lines
+                for di, family, key in ((shift - 1, 1, 2 * ii + shift + jj), (shift, 2, 2 * ii + shift - jj)):
                     if 0 <= ii + di < columns:
                         edges.append((site[jj, ii], site[jj + 1, ii + di]))
-                        fibre.append(family * 10**6 + 2 * ii - jj * (1 if family == 2 else -1))
-    width = (columns - 0.5) * spacing
-    return Network(nodes, np.array(edges), np.array(fibre), width, (rows - 1) * h,
+                        fibre.append(family * 10**6 + 10**5 + key)  # key > -10**5
+    return Network(nodes, np.array(edges), np.array(fibre), columns * spacing, (rows - 1) * h,
                    {"lattice": "triangular", "spacing": spacing})
 
 
@@ -270,9 +281,12 @@ def prune(net: Network) -> Network:
 
 
 def statistics(net: Network) -> dict:
-    """Crosslink density and mean segment length ℓ_c = L/(2 N_x) of an
-    unpruned random network, beside the values for random straight fibres of
-    length density ρ_A: ρ_A²/π crosslinks per area and ℓ_c = π/(2ρ_A)."""
+    """Crosslink density and mesh size (the crosslink spacing along a fibre,
+    ℓ_c = L/(2 N_x)) of a random network as placed, beside the values for
+    random straight fibres of length density ρ_A: ρ_A²/π crosslinks per area
+    and ℓ_c = π/(2ρ_A)."""
+    if "length_per_area" not in net.info:
+        raise NetworkError("statistics need a network from random_network (its placement record)")
     area = net.width * net.height
     rho = net.info["length_per_area"]
     n_x = net.info["crosslinks_placed"]

@@ -26,10 +26,21 @@ def load(path) -> Network:
         raise NetworkError(f"{path}: no such file") from None
     except json.JSONDecodeError as exc:
         raise NetworkError(f"{path}: not JSON ({exc})") from None
-    if data.get("kind") != "fibrousx network":
+    if not isinstance(data, dict) or data.get("kind") != "fibrousx network":
         raise NetworkError(f"{path}: not a network file (write one with `fibrousx network generate`)")
-    nodes, edges = np.array(data["nodes"], dtype=float).reshape(-1, 2), np.array(data["edges"], dtype=int).reshape(-1, 2)
+    try:
+        nodes = np.array(data["nodes"], dtype=float).reshape(-1, 2)
+        edges = np.array(data["edges"], dtype=int).reshape(-1, 2)
+        fibre = np.array(data["fibre"], dtype=int).reshape(-1)
+        width, height = float(data["width"]), float(data["height"])
+    except KeyError as exc:
+        raise NetworkError(f"{path}: missing {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise NetworkError(f"{path}: malformed network ({exc})") from None
+    if not (np.all(np.isfinite(nodes)) and width > 0 and height > 0):
+        raise NetworkError(f"{path}: coordinates and window must be finite, the window positive")
     if len(edges) and (edges.min() < 0 or edges.max() >= len(nodes)):
         raise NetworkError(f"{path}: a segment refers to a node that does not exist")
-    return Network(nodes, edges, np.array(data["fibre"], dtype=int), float(data["width"]), float(data["height"]),
-                   data.get("info", {}))
+    if len(fibre) != len(edges):
+        raise NetworkError(f"{path}: {len(fibre)} fibre ids for {len(edges)} segments")
+    return Network(nodes, edges, fibre, width, height, data.get("info", {}))

@@ -47,14 +47,15 @@ def aligned(axial_strain, threshold=0.01) -> np.ndarray:
 
 def crossing(x, y, level) -> float:
     """The first x where y rises through ``level`` (linear interpolation;
-    nan if it never does)."""
+    the x before the first defined y if that is already above; nan if y
+    never reaches it)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     above = np.flatnonzero(np.nan_to_num(y, nan=-np.inf) >= level)
     if len(above) == 0:
         return float("nan")
     i = above[0]
     if i == 0 or not np.isfinite(y[i - 1]):
-        return float(x[i])
+        return float(x[max(i - 1, 0)])
     return float(np.interp(level, y[i - 1:i + 1], x[i - 1:i + 1]))
 
 

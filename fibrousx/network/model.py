@@ -79,6 +79,11 @@ class BeamModel:
                                "more than two beam elements across ranks); run without mpirun")
         if len(network.edges) == 0:
             raise NetworkError("the network has no fibre segments")
+        lonely = np.flatnonzero(network.degree() == 0)
+        if len(lonely):
+            raise NetworkError(f"{len(lonely)} nodes belong to no segment (e.g. node {lonely[0]}); prune the network")
+        if np.any(network.lengths <= 1e-12 * max(network.width, network.height)):
+            raise NetworkError("the network has zero-length segments")
         self.network, self.section = network, section
         h = element_size or float(np.median(network.lengths)) / 2
         if not (math.isfinite(h) and h > 0):
@@ -91,7 +96,7 @@ class BeamModel:
         # input cell order → DOLFINx cells; network node → block dof
         original = np.asarray(self.mesh.topology.original_cell_index)
         self.cell_edge = self.cell_edge[original]
-        self.node_dof = np.empty(len(points), dtype=np.int64)
+        self.node_dof = np.full(len(points), -1, dtype=np.int64)
         self.node_dof[cells[original].ravel()] = self.V.dofmap.list.ravel()
         self.n_elements = len(cells)
         self.mesh.topology.create_connectivity(0, 1)
@@ -105,19 +110,23 @@ class BeamModel:
         self.energy = beam.energy_density(self.EA, self.GA, self.EI, self.eps, self.gamma, self.kappa) * dx
         self.forces = []
         if len(loaded_nodes):
-            verts = self._vertices(network.nodes[list(loaded_nodes)])
+            loaded_nodes = [int(k) for k in loaded_nodes]
+            inner = [k for k in loaded_nodes if network.degree()[k] != 1]
+            if inner or len(set(loaded_nodes)) != len(loaded_nodes):
+                raise NetworkError(f"point loads go on distinct free fibre ends (degree 1); nodes {inner or loaded_nodes} "
+                                   "are not")
+            verts = np.concatenate([self._vertices(network.nodes[[k]]) for k in loaded_nodes])
             order = np.argsort(verts)
             tags = dolfinx.mesh.meshtags(self.mesh, 0, verts[order].astype(np.int32),
                                          (np.arange(len(verts)) + 1)[order].astype(np.int32))
-            ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=tags)
+            ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=tags)  # a free end is an exterior facet
             for i in range(len(verts)):
                 P = dolfinx.fem.Constant(self.mesh, PETSc.ScalarType((0.0, 0.0)))
                 self.forces.append(P)
                 self.energy -= ufl.dot(P, u) * ds(i + 1)
         # Pseudo-transient damping, zero except in relax(): ½ c |w − w_prev|²
-        # at the Gauss point (rotations weighted by the element size squared).
-        # Same quadrature as the energy: in a form that also held a degree-2
-        # integral, DOLFINx 0.9's Jacobian missed 4 % of the residual's derivative.
+        # at the Gauss point (rotations weighted by the element size squared),
+        # the energy's one-point rule: it damps the smooth soft modes it is for.
         self.viscosity = const(0.0)
         self.w_previous = dolfinx.fem.Function(self.V)
         dw_ = self.w - self.w_previous
@@ -131,7 +140,7 @@ class BeamModel:
         self.residual = ufl.derivative(self.energy, self.w, v)
         self.jacobian = ufl.derivative(self.residual, self.w, dw)
         self.constraints: list[Constraint] = []
-        self.stabilised_steps, self.dissipated_energy = 0, 0.0
+        self.stabilised_steps, self.dissipated_energy, self.max_imbalance = 0, 0.0, 0.0
         self._R = self._energy = None
 
     @property
@@ -175,12 +184,10 @@ class BeamModel:
     def solve(self, set_load, *, report=None, options=None, **stepping):
         """Load stepping (:func:`fibrousx.solver.continuation`) from the
         current state; ``set_load(t)`` sets the constraints for load factor t."""
-        # cp: a line search on the energy's directional derivative, robust where
-        # fibres snap through (full Newton steps oscillate there)
-        opts = {"snes_atol": 1e-12 * self.section.EA, "snes_linesearch_type": "basic",
-                **(options or {})}
+        # forces scale with EA: an absolute tolerance far below any fibre force
+        opts = {"snes_atol": 1e-12 * self.section.EA, **(options or {})}
         solver = NewtonSolver(self.residual, self.jacobian, self.w, [c.bc for c in self.constraints],
-                              prefix="fibrousx_network_", options=opts)
+                              options=opts)
         try:
             return continuation(solver, set_load, report=report, relax=self.relax, **stepping)
         finally:
@@ -194,8 +201,9 @@ class BeamModel:
         viscous stabilisation of Abaqus' *STATIC, STABILIZE), trying an undamped
         solve after each.  If none converges the last damped state is accepted,
         out of equilibrium by its viscous forces; the energy those dissipate is
-        added to :attr:`dissipated_energy` and the step counted in
-        :attr:`stabilised_steps`."""
+        added to :attr:`dissipated_energy`, the step counted in
+        :attr:`stabilised_steps` and its :meth:`imbalance` kept in
+        :attr:`max_imbalance`."""
         iterations, c, res, done = 0, self.viscosity_scale, None, 0
         while done < pseudo_steps and c < 1e8 * self.viscosity_scale:
             self.w_previous.x.array[:] = self.w.x.array
@@ -218,7 +226,20 @@ class BeamModel:
                 return SolveResult(True, iterations, plain.reason, plain.residual_norms)
         if res.converged:
             self.stabilised_steps += 1
+            self.max_imbalance = max(self.max_imbalance, self.imbalance())
         return SolveResult(res.converged, iterations, res.reason, res.residual_norms)
+
+    def imbalance(self) -> float:
+        """Largest out-of-balance nodal force (or moment) at the free dofs,
+        relative to the largest support reaction: 0 in equilibrium."""
+        if self._R is None:
+            self._R = compat.form(self.residual)
+        r = dolfinx.fem.assemble_vector(self._R).array
+        held = np.zeros(len(r), dtype=bool)
+        for c in self.constraints:
+            held[c.dofs] = True
+        support = np.abs(r[held]).max() if held.any() else 0.0
+        return float(np.abs(r[~held]).max() / support) if support > 0 else float("inf")
 
     def strain_energy(self) -> float:
         """Stored energy of the beams (nN µm)."""

@@ -20,6 +20,7 @@ import numpy as np
 
 from fibrousx import plotting
 from fibrousx.fit import write_csv
+from fibrousx.materials import FibrousWang
 from fibrousx.network import experiment, graph, io, loading, measures
 from fibrousx.network.beam import BeamSection
 from fibrousx.network.sizing import Concentration
@@ -93,7 +94,10 @@ def fig1d(out, size, log, shear):
                    (f"FibrousWang fit, {res['mode']}", res["strain"], model.nominal, colour + "-")]
     plotting.stress_strain(out / "fig1d_network.png", series, title="Fig. 1d: 3 mg/ml network and the fitted law",
                            ylabel="nominal stress (kPa)")
+    paper = FibrousWang(**PAPER_FIT)
     return {"fitted": result.values, "errors": result.errors, "rms_kPa": result.rms, "paper": PAPER_FIT,
+            "fibre_modulus_E_f_kPa": float(result.material.E_f),
+            "paper_fibre_modulus_E_f_kPa": float(paper.E_f),
             "uniaxial": _summary(uni), "fit_success": result.success}
 
 
@@ -137,6 +141,16 @@ def concentration_study(out, size, log):
 
 
 def run(out, quick=False) -> dict:
+    """The three studies; under mpirun rank 0 runs them (networks are
+    serial, see :mod:`fibrousx.network.model`) and the others wait."""
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    summary = _run(out, quick) if comm.rank == 0 else None
+    return comm.bcast(summary, root=0)
+
+
+def _run(out, quick):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     size = SIZES["quick" if quick else "full"]
