@@ -38,7 +38,8 @@ def main():
     print(f"mesh: {res['elements']} beam elements, {res['dofs']} DOFs")
     print(f"shear to 50 %: {res['seconds']:.1f} s, {res['steps']} steps, {res['cutbacks']} cut back, "
           f"{res['newton_iterations']} Newton iterations, {res['stabilised_steps']} stabilised steps "
-          f"(dissipated / stored energy {res['dissipated_to_stored_energy']:.2e})")
+          f"(dissipated / stored energy {res['dissipated_to_stored_energy']:.2e}, largest imbalance left "
+          f"{res['max_imbalance_of_stabilised_steps']:.2e} of the largest reaction)")
     print(f"stress at 50 %: {res['stress'][-1]:.4g} kPa; aligned length fraction "
           f"{res['after']['aligned_length_fraction']:.3f}; orientation order {res['before']['order_parameter']:.3f} → "
           f"{res['after']['order_parameter']:.3f}")

@@ -53,7 +53,8 @@ def run_test(net, section, conc, mode, size, log):
 
 def _summary(res):
     keep = ("mode", "elements", "dofs", "steps", "cutbacks", "newton_iterations", "seconds", "stabilised_steps",
-            "dissipated_to_stored_energy", "knee_strain", "stretching_dominated_strain")
+            "dissipated_to_stored_energy", "max_imbalance_of_stabilised_steps", "knee_strain",
+            "stretching_dominated_strain")
     out = {k: res[k] for k in keep}
     out["initial_modulus_kPa"] = float(res["stress"][1] / res["strain"][1])
     out["stress_at_max_strain_kPa"] = float(res["stress"][-1])
@@ -125,6 +126,8 @@ def concentration_study(out, size, log):
             results.append(res)
             rows.append({"rho_c": rho_c, "seed": seed, "mesh_size_um": conc.mesh_size, "elements": res["elements"],
                          "seconds": res["seconds"], "stabilised_steps": res["stabilised_steps"],
+                         "dissipated_to_stored_energy": res["dissipated_to_stored_energy"],
+                         "max_imbalance_of_stabilised_steps": res["max_imbalance_of_stabilised_steps"],
                          "stress_at_50_percent_kPa": float(res["stress"][-1]),
                          "stretching_dominated_strain": res["stretching_dominated_strain"]})
         strain, stress, frac = ensemble(results)
