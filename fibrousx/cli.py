@@ -152,13 +152,13 @@ def cmd_network(args):
             raise SystemExit(f"fibrousx network: --{name.replace('_', '-')} must be positive, got {value}")
 
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     try:
         if args.action == "generate":
             rho_c = 3.0 if args.concentration is None else args.concentration
             conc = Concentration(rho_c=rho_c, r=args.radius) if args.fibres is None else None
             net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
                                        seed=args.seed)
+            out.mkdir(parents=True, exist_ok=True)
             io.save(net, out / "network.json")
             from fibrousx import plotting
 
@@ -178,6 +178,7 @@ def cmd_network(args):
             thickness = net.info["thickness"]
         else:
             raise NetworkError(f"{args.network} has no concentration: give --thickness (µm) or --concentration")
+        out.mkdir(parents=True, exist_ok=True)
         modes = ("uniaxial", "shear") if args.action == "fit" else (args.test,)
         curves = {mode: _network_test(net, mode, args, thickness, out) for mode in modes}
     except (NetworkError, ConvergenceError, ValueError) as exc:

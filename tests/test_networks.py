@@ -319,11 +319,14 @@ def test_networks_run_on_one_process():
 test_networks_run_on_one_process = pytest.mark.mpi(test_networks_run_on_one_process)
 
 
-def test_network_commands(tmp_path, capsys):
-    """generate → load → fit from the command line, and clean errors."""
+def test_network_commands(tmp_path, monkeypatch):
+    """generate → load → fit from the command line, and clean errors that
+    leave no output folder behind."""
     import json
 
     from fibrousx.cli import main
+
+    monkeypatch.chdir(tmp_path)
 
     out = tmp_path / "net"
     main(["network", "generate", "--window", "150", "--seed", "1", "--out", str(out)])
@@ -346,3 +349,4 @@ def test_network_commands(tmp_path, capsys):
                           (["network", "load", str(out / "network.json"), "--thickness", "0"], "must be positive")):
         with pytest.raises(SystemExit, match=message):
             main(argv)
+    assert not (tmp_path / "output").exists()
