@@ -196,25 +196,22 @@ def cmd_network(args):
 
 
 def _network_test(net, mode, args, thickness, out):
-    """One window test: CSV, results.json (without arrays of the histogram
-    bins' centres), PNG of the deformed network."""
+    """One window test: the curve (CSV), results and parameters (JSON),
+    ParaView fields (VTX) and the deformed network (PNG)."""
     from fibrousx import plotting
     from fibrousx.fit import write_csv
-    from fibrousx.network import experiment, loading
+    from fibrousx.network import experiment, loading, measures
     from fibrousx.results import write_json
 
-    import numpy as np
-
     test = loading.TESTS[mode](strain=args.strain, thickness=thickness, clamped=args.clamped)
-    h = args.element_size or float(np.median(net.lengths)) / 3
-    model, res = experiment.load_test(net, _network_section(args), test, element_size=h,
+    model, res = experiment.load_test(net, _network_section(args), test, element_size=args.element_size,
                                       log=None if args.quiet else print)
     write_csv(out / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
     experiment.write_fields(model, out, mode)
     write_json(out / f"{mode}.json", {"network": str(args.network), "network_info": net.info,
                                       "fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
-                                      "element_size": h, **res})
-    plotting.network(out / f"{mode}.png", model.cell_points(), red=model.axial_strain() > 0.01,
+                                      "element_size": model.element_size, **res})
+    plotting.network(out / f"{mode}.png", model.cell_points(), red=measures.aligned(model.axial_strain()),
                      histogram=(res["after"]["histogram_deg"], res["after"]["histogram_density"]),
                      title=f"{mode} {args.strain:g} (red: axial strain > 1 %)")
     print(f"{mode}: {res['elements']} elements, {res['dofs']} DOFs, {res['newton_iterations']} Newton iterations, "

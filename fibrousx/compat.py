@@ -20,7 +20,10 @@ def expression(expr, points):
 
 
 def form(f):
-    """Compile a UFL form with the project's JIT options."""
+    """Compile a UFL form with the project's JIT options (a compiled one is
+    returned as it is)."""
+    if isinstance(f, dolfinx.fem.Form):
+        return f
     return dolfinx.fem.form(f, jit_options=JIT_OPTIONS)
 
 

@@ -62,16 +62,20 @@ def headline_rows(d: Path) -> list[dict]:
                 "(45° only as γ → 0)",
             )
         )
-        fit = fd["fitted"]
+        fit, paper = fd["fitted"], fd["paper"]
+
+        def params(p):
+            return f"λc {p['lambda_c']:.3g}, χ {p['chi']:.3g}, m {p['m']:.3g}, E_b {p['E_b']:.3g} kPa, ν {p['nu']:.3g}"
+
         rows.append(
             _row(
                 "1d",
                 "FibrousWang fitted to network uniaxial + shear curves",
-                "λc 1.05, χ 0.17, m 1.4, E_b 10 kPa, ν 0.49",
-                f"λc {fit['lambda_c']:.3g}, χ {fit['chi']:.3g}, m {fit['m']:.3g}, E_b {fit['E_b']:.3g} kPa, "
-                f"ν {fit['nu']:.3g}; fibre phase E_f {fd['fibre_modulus_E_f_kPa']:.3g} kPa (paper's "
+                params(paper),
+                f"{params(fit)}; fibre phase E_f {fd['fibre_modulus_E_f_kPa']:.3g} kPa (paper's "
                 f"{fd['paper_fibre_modulus_E_f_kPa']:.3g})",
-                "λc and m agree; our slender fibres (r = 0.25 µm, mesh size 15 µm) make a bending-dominated "
+                f"λc {_differs(fit['lambda_c'], paper['lambda_c'])}, m {_differs(fit['m'], paper['m'])}; our "
+                "slender fibres (r = 0.25 µm, mesh size 15 µm) make a bending-dominated "
                 "network that stiffens ~10³×, so E_b is only bounded above (χ and E_b trade off, E_f is fixed) "
                 "and stresses depend on the unstated 3D → 2D conversion (layer thickness = fibre spacing)",
             )

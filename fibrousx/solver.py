@@ -201,8 +201,9 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     iterations, is halved after a divergence (the solver restarts from the last
     converged state), and the run stops with :class:`ConvergenceError` below
     ``min_increment``, unless ``relax(solver)`` (tried once there, at the
-    failed load, from the last converged state) reaches equilibrium, e.g. across
-    a snap-through.  Returns the list of :class:`Step` (failed ones too).
+    failed load, from the last converged state) gets past it, e.g. across a
+    snap-through; its result counts as the step's.  Returns the list of
+    :class:`Step` (failed ones too).
     """
     u = solver.u
     saved = u.x.array.copy()

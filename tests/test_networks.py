@@ -314,6 +314,10 @@ def test_networks_run_on_one_process():
         pytest.skip("needs mpirun")
     with pytest.raises(NetworkError, match="one process"):
         BeamModel(net, BeamSection(E=1.0, r=0.1), comm=comm)
+    from fibrousx.cli import main
+
+    with pytest.raises(SystemExit, match="without mpirun"):
+        main(["network", "generate", "--out", "unused"])
 
 
 test_networks_run_on_one_process = pytest.mark.mpi(test_networks_run_on_one_process)

@@ -86,6 +86,7 @@ def strains(u, theta, t0):
     return ufl.dot(m, t0) - 1, ufl.dot(m, n0), dds(theta)
 
 
-def energy_density(EA, GA, EI, eps, gamma, kappa):
-    """½ (EA ε² + kGA γ² + EI κ²) per unit reference length."""
-    return 0.5 * (EA * eps**2 + GA * gamma**2 + EI * kappa**2)
+def energy_densities(EA, GA, EI, eps, gamma, kappa) -> dict:
+    """Stretching ½EAε², shear ½kGAγ² and bending ½EIκ² per unit reference
+    length; the stored energy density is their sum."""
+    return {"stretching": 0.5 * EA * eps**2, "shear": 0.5 * GA * gamma**2, "bending": 0.5 * EI * kappa**2}

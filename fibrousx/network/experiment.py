@@ -18,8 +18,7 @@ def state(model, threshold=0.01) -> dict:
     and the window's principal stretch direction (affine fit of the nodes)."""
     x = model.cell_points(deformed=True)
     X = model.cell_points(deformed=False)
-    d = x[:, 1] - x[:, 0]
-    angles = np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 180.0
+    angles = measures.angles(x[:, 1] - x[:, 0])
     lengths = np.linalg.norm(X[:, 1] - X[:, 0], axis=1)
     eps = model.axial_strain()
     red = measures.aligned(eps, threshold)
@@ -86,7 +85,7 @@ def fit_continuum(uniaxial, shear):
     from fibrousx.fit import Dataset, fit
 
     data = [Dataset(r["mode"], r["strain"], r["stress"], "nominal", f"network {r['mode']}") for r in (uniaxial, shear)]
-    g0 = shear["stress"][1] / shear["strain"][1]
+    g0 = measures.initial_modulus(shear["strain"], shear["stress"])
     return fit(data, free=("lambda_c", "chi", "m", "E_b", "nu"),
                initial={"lambda_c": 1.05, "chi": 1.0, "m": 2.0, "E_b": 3 * g0, "nu": 0.3}, max_nfev=3000)
 
@@ -102,7 +101,7 @@ def write_fields(model, out, stem, threshold=0.01):
     V0 = dolfinx.fem.functionspace(model.mesh, ("DG", 0))
     cells = V0.dofmap.list[:, 0]
     fields = []
-    for name, values in (("axial_strain", eps), ("aligned", (eps > threshold).astype(float))):
+    for name, values in (("axial_strain", eps), ("aligned", measures.aligned(eps, threshold).astype(float))):
         f = dolfinx.fem.Function(V0, name=name)
         f.x.array[cells] = values
         fields.append(f)

@@ -54,12 +54,11 @@ class Network:
         pairs = np.unique(np.column_stack([self.edges.ravel(), np.repeat(self.fibre, 2)]), axis=0)
         return np.bincount(pairs[:, 0], minlength=len(self.nodes)) >= 2
 
-    def orientations(self, displacement=None) -> np.ndarray:
-        """Edge angles in [0°, 180°), of the deformed chords if a nodal
-        ``displacement`` (n, 2) is given."""
-        x = self.nodes if displacement is None else self.nodes + displacement
-        d = x[self.edges[:, 1]] - x[self.edges[:, 0]]
-        return np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 180.0
+    def orientations(self) -> np.ndarray:
+        """Segment angles in [0°, 180°)."""
+        from fibrousx.network.measures import angles
+
+        return angles(self.nodes[self.edges[:, 1]] - self.nodes[self.edges[:, 0]])
 
 
 def _clip_to_window(p0, p1, width, height):

@@ -7,6 +7,12 @@ from __future__ import annotations
 import numpy as np
 
 
+def angles(vectors) -> np.ndarray:
+    """Directions of segment vectors (n, 2) in degrees, in [0°, 180°)."""
+    v = np.asarray(vectors)
+    return np.degrees(np.arctan2(v[:, 1], v[:, 0])) % 180.0
+
+
 def orientation_histogram(angles, lengths, bins=18):
     """Length-weighted probability density (per degree) of angles in
     [0°, 180°): (bin centres, density)."""
@@ -45,6 +51,11 @@ def aligned(axial_strain, threshold=0.01) -> np.ndarray:
     return np.asarray(axial_strain) > threshold
 
 
+def initial_modulus(strain, stress) -> float:
+    """Secant stiffness of the first increment of a curve from the origin."""
+    return float(stress[1] / strain[1])
+
+
 def crossing(x, y, level) -> float:
     """The first x where y rises through ``level`` (linear interpolation;
     the x before the first defined y if that is already above; nan if y
@@ -64,4 +75,4 @@ def knee_strain(strain, stress, factor=10.0) -> float:
     its initial value (the secant of the first increment); nan if never."""
     strain, stress = np.asarray(strain), np.asarray(stress)
     slope = np.diff(stress) / np.diff(strain)
-    return crossing(0.5 * (strain[1:] + strain[:-1]), slope / slope[0], factor)
+    return crossing(0.5 * (strain[1:] + strain[:-1]), slope / initial_modulus(strain, stress), factor)

@@ -13,6 +13,7 @@ ranks, so networks are solved on one process (:data:`MPI.COMM_SELF`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -50,21 +51,20 @@ class Constraint:
 
 
 def subdivide(network: Network, element_size, min_elements):
-    """(points, cells, edge of each cell): the network's nodes first, then
-    the inner nodes of the subdivided segments."""
+    """(points, cells): the network's nodes first, then the inner nodes of
+    the subdivided segments."""
     lengths = network.lengths
     n = np.maximum(min_elements, np.ceil(lengths / element_size).astype(int))
-    points, cells, edge = [network.nodes], [], []
+    points, cells = [network.nodes], []
     next_id = len(network.nodes)
-    for e, ((a, b), k) in enumerate(zip(network.edges, n)):
+    for (a, b), k in zip(network.edges, n):
         s = np.arange(1, k)[:, None] / k
         inner = network.nodes[a] + s * (network.nodes[b] - network.nodes[a])
         ids = np.concatenate([[a], next_id + np.arange(k - 1), [b]])
         next_id += k - 1
         points.append(inner)
         cells.append(np.column_stack([ids[:-1], ids[1:]]))
-        edge.append(np.full(k, e))
-    return np.concatenate(points), np.concatenate(cells), np.concatenate(edge)
+    return np.concatenate(points), np.concatenate(cells)
 
 
 class BeamModel:
@@ -85,17 +85,17 @@ class BeamModel:
         if np.any(network.lengths <= 1e-12 * max(network.width, network.height)):
             raise NetworkError("the network has zero-length segments")
         self.network, self.section = network, section
-        h = element_size or float(np.median(network.lengths)) / 2
+        h = element_size or float(np.median(network.lengths)) / 3
         if not (math.isfinite(h) and h > 0):
             raise NetworkError(f"element_size must be a positive number, got {element_size!r}")
-        points, cells, self.cell_edge = subdivide(network, h, min_elements)
+        self.element_size = h
+        points, cells = subdivide(network, h, min_elements)
         coord = basix.ufl.element("Lagrange", "interval", 1, shape=(2,))
         self.mesh = dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), points, ufl.Mesh(coord))
         self.V = dolfinx.fem.functionspace(self.mesh, ("Lagrange", 1, (3,)))
         self.w = dolfinx.fem.Function(self.V, name="displacement_rotation")
         # input cell order → DOLFINx cells; network node → block dof
         original = np.asarray(self.mesh.topology.original_cell_index)
-        self.cell_edge = self.cell_edge[original]
         self.node_dof = np.full(len(points), -1, dtype=np.int64)
         self.node_dof[cells[original].ravel()] = self.V.dofmap.list.ravel()
         self.n_elements = len(cells)
@@ -106,8 +106,9 @@ class BeamModel:
         u, theta = ufl.as_vector([self.w[0], self.w[1]]), self.w[2]
         self.t0 = beam.tangent(self.mesh)
         self.eps, self.gamma, self.kappa = beam.strains(u, theta, self.t0)
-        dx = ufl.dx(domain=self.mesh, metadata={"quadrature_degree": 1})
-        self.energy = beam.energy_density(self.EA, self.GA, self.EI, self.eps, self.gamma, self.kappa) * dx
+        self.dx = dx = ufl.dx(domain=self.mesh, metadata={"quadrature_degree": 1})
+        self.densities = beam.energy_densities(self.EA, self.GA, self.EI, self.eps, self.gamma, self.kappa)
+        self.energy = sum(self.densities.values()) * dx
         self.forces = []
         if len(loaded_nodes):
             loaded_nodes = [int(k) for k in loaded_nodes]
@@ -132,7 +133,7 @@ class BeamModel:
         dw_ = self.w - self.w_previous
         damping = 0.5 * self.viscosity * (dw_[0] ** 2 + dw_[1] ** 2 + h**2 * dw_[2] ** 2) * dx
         self.energy += damping
-        self._dissipation = compat.form(2 * damping)  # c |Δw|²: work of the viscous forces over a step
+        self._damping = damping
         #: damping coefficient of relax(): the bending stiffness EI/ℓ⁴ (per
         #: length) of the median segment, the network's soft modes
         self.viscosity_scale = section.EI / float(np.median(network.lengths)) ** 4
@@ -141,7 +142,23 @@ class BeamModel:
         self.jacobian = ufl.derivative(self.residual, self.w, dw)
         self.constraints: list[Constraint] = []
         self.stabilised_steps, self.dissipated_energy, self.max_imbalance = 0, 0.0, 0.0
-        self._R = self._energy = None
+
+    # compiled once per model, when first needed
+    @functools.cached_property
+    def _forms(self):
+        return compat.form(self.residual), compat.form(self.jacobian)
+
+    @functools.cached_property
+    def _dissipation(self):
+        return compat.form(2 * self._damping)  # c |Δw|²: work of the viscous forces over a step
+
+    @functools.cached_property
+    def _energy_forms(self):
+        return {name: compat.form(q * self.dx) for name, q in self.densities.items()}
+
+    @functools.cached_property
+    def _axial_strain(self):
+        return compat.expression(self.eps, np.array([[0.5]]))
 
     @property
     def num_dofs(self) -> int:
@@ -176,18 +193,14 @@ class BeamModel:
     def reaction(self, constraint: Constraint) -> float:
         """Sum of the internal forces (or moments) at a constraint's dofs:
         the force the supports exert on the network there."""
-        if self._R is None:
-            self._R = compat.form(self.residual)
-        b = dolfinx.fem.assemble_vector(self._R)
-        return float(b.array[constraint.dofs].sum())
+        return float(dolfinx.fem.assemble_vector(self._forms[0]).array[constraint.dofs].sum())
 
     def solve(self, set_load, *, report=None, options=None, **stepping):
         """Load stepping (:func:`fibrousx.solver.continuation`) from the
         current state; ``set_load(t)`` sets the constraints for load factor t."""
         # forces scale with EA: an absolute tolerance far below any fibre force
         opts = {"snes_atol": 1e-12 * self.section.EA, **(options or {})}
-        solver = NewtonSolver(self.residual, self.jacobian, self.w, [c.bc for c in self.constraints],
-                              options=opts)
+        solver = NewtonSolver(*self._forms, self.w, [c.bc for c in self.constraints], options=opts)
         try:
             return continuation(solver, set_load, report=report, relax=self.relax, **stepping)
         finally:
@@ -232,9 +245,7 @@ class BeamModel:
     def imbalance(self) -> float:
         """Largest out-of-balance nodal force (or moment) at the free dofs,
         relative to the largest support reaction: 0 in equilibrium."""
-        if self._R is None:
-            self._R = compat.form(self.residual)
-        r = dolfinx.fem.assemble_vector(self._R).array
+        r = dolfinx.fem.assemble_vector(self._forms[0]).array
         held = np.zeros(len(r), dtype=bool)
         for c in self.constraints:
             held[c.dofs] = True
@@ -248,12 +259,7 @@ class BeamModel:
     def energy_parts(self) -> dict:
         """Stored energy split into stretching ½EAε², shear ½kGAγ² and
         bending ½EIκ² (nN µm)."""
-        if self._energy is None:
-            dx = ufl.dx(domain=self.mesh, metadata={"quadrature_degree": 1})
-            self._energy = {name: compat.form(0.5 * k * q**2 * dx) for name, k, q in
-                            (("stretching", self.EA, self.eps), ("shear", self.GA, self.gamma),
-                             ("bending", self.EI, self.kappa))}
-        return {k: float(dolfinx.fem.assemble_scalar(f)) for k, f in self._energy.items()}
+        return {k: float(dolfinx.fem.assemble_scalar(f)) for k, f in self._energy_forms.items()}
 
     def node_values(self):
         """(displacement (n, 2), rotation (n,)) at the network's nodes."""
@@ -262,10 +268,8 @@ class BeamModel:
 
     def axial_strain(self) -> np.ndarray:
         """ε at each element's Gauss point (the element midpoint), in
-        DOLFINx cell order (``self.cell_edge`` names each cell's segment)."""
-        expr = compat.expression(self.eps, np.array([[0.5]]))
-        cells = np.arange(self.n_elements, dtype=np.int32)
-        return expr.eval(self.mesh, cells).ravel()
+        DOLFINx cell order (that of :meth:`cell_points`)."""
+        return self._axial_strain.eval(self.mesh, np.arange(self.n_elements, dtype=np.int32)).ravel()
 
     def cell_points(self, deformed=True) -> np.ndarray:
         """End points (cells, 2, 2) of every element, deformed or reference."""

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fibrousx import plotting
+from fibrousx import curves, plotting
 from fibrousx.fit import write_csv
 from fibrousx.materials import FibrousWang
 from fibrousx.network import experiment, graph, io, loading, measures
@@ -56,7 +56,7 @@ def _summary(res):
             "dissipated_to_stored_energy", "max_imbalance_of_stabilised_steps", "knee_strain",
             "stretching_dominated_strain")
     out = {k: res[k] for k in keep}
-    out["initial_modulus_kPa"] = float(res["stress"][1] / res["strain"][1])
+    out["initial_modulus_kPa"] = measures.initial_modulus(res["strain"], res["stress"])
     out["stress_at_max_strain_kPa"] = float(res["stress"][-1])
     for when in ("before", "after"):
         out[when] = {k: v for k, v in res[when].items() if k not in ("histogram_deg",)}
@@ -70,7 +70,7 @@ def fig1ab(out, size, log):
     F = np.array([[1.0, MAX_STRAIN], [0.0, 1.0]])  # the imposed simple shear
     before = model.cell_points(deformed=False)
     after = model.cell_points(deformed=True)
-    red = model.axial_strain() > 0.01
+    red = measures.aligned(model.axial_strain())
     plotting.network(out / "fig1a.png", before, histogram=(res["before"]["histogram_deg"], res["before"]["histogram_density"]),
                      title="Fig. 1a: 3 mg/ml network", window=(net.width, net.height))
     plotting.network(out / "fig1b.png", after, red=red,
@@ -86,8 +86,6 @@ def fig1d(out, size, log, shear):
     for res in (uni, shear):
         write_csv(out / f"network_{res['mode']}.csv", res["strain"], res["stress"])
     result = experiment.fit_continuum(uni, shear)
-    from fibrousx import curves
-
     series = []
     for res, colour in ((uni, "k"), (shear, "r")):
         model = curves.curve(result.material, res["mode"], res["strain"])
@@ -111,28 +109,28 @@ def ensemble(results, points=51):
     return strain, stress, np.concatenate([[np.nan], frac])
 
 
-def concentration_study(out, size, log):
+def concentration_study(out, size, log, done=None):
     """Shear at each concentration, several seeds: the seed-averaged curve's
     initial modulus (secant to 1 %), knee strain (tangent 10× the initial) and
-    the strain where stretching carries half the stored energy."""
+    the strain where stretching carries half the stored energy.  ``done``
+    maps (ρ_c, seed) to results already computed (Fig. 1a–b's network)."""
     rows, mean, series = [], {}, []
     for rho_c in CONCENTRATIONS:
         results = []
         for seed in size["seeds"]:
-            net, section, conc = build(rho_c, size, seed)
-            _, res = run_test(net, section, conc, "shear", size, log)
+            res = (done or {}).get((rho_c, seed))
+            if res is None:
+                _, res = run_test(*build(rho_c, size, seed), "shear", size, log)
             write_csv(out / f"shear_{rho_c:g}mgml_seed{seed}.csv", res["strain"], res["stress"],
                       {"stretching_fraction": res["stretching_fraction"]})
             results.append(res)
-            rows.append({"rho_c": rho_c, "seed": seed, "mesh_size_um": conc.mesh_size, "elements": res["elements"],
-                         "seconds": res["seconds"], "stabilised_steps": res["stabilised_steps"],
-                         "dissipated_to_stored_energy": res["dissipated_to_stored_energy"],
-                         "max_imbalance_of_stabilised_steps": res["max_imbalance_of_stabilised_steps"],
-                         "stress_at_50_percent_kPa": float(res["stress"][-1]),
-                         "stretching_dominated_strain": res["stretching_dominated_strain"]})
+            rows.append({"rho_c": rho_c, "seed": seed, "mesh_size_um": Concentration(rho_c=rho_c).mesh_size,
+                         **{k: res[k] for k in ("elements", "seconds", "stabilised_steps", "dissipated_to_stored_energy",
+                                                "max_imbalance_of_stabilised_steps", "stretching_dominated_strain")},
+                         "stress_at_50_percent_kPa": float(res["stress"][-1])})
         strain, stress, frac = ensemble(results)
         write_csv(out / f"shear_{rho_c:g}mgml_mean.csv", strain, stress, {"stretching_fraction": frac})
-        mean[f"{rho_c:g}"] = {"initial_modulus_kPa": float(stress[1] / strain[1]),
+        mean[f"{rho_c:g}"] = {"initial_modulus_kPa": measures.initial_modulus(strain, stress),
                               "knee_strain": measures.knee_strain(strain, stress),
                               "stretching_dominated_strain": measures.crossing(strain, frac, 0.5),
                               "stress_at_50_percent_kPa": float(stress[-1]), "seeds": len(results)}
@@ -164,10 +162,10 @@ def _run(out, quick):
     ab, shear = fig1ab(out, size, log)
     summary = {"study": "networks", "quick": quick, "fibre": {**FIBRE, "r": 0.25, "length": FIBRE_LENGTH},
                "sizes": size, "fig1ab": ab, "fig1d": fig1d(out, size, log, shear),
-               "concentration": concentration_study(out, size, log)}
+               "concentration": concentration_study(out, size, log, done={(3.0, size["seeds"][0]): shear})}
     summary["fig1d"]["shear"] = {k: ab[k] for k in ("knee_strain", "initial_modulus_kPa", "stress_at_max_strain_kPa")}
     write_json(out / "results.json", summary)
     return {"fig1ab": {k: ab["after"][k] for k in ("peak_deg", "principal_fibre_angle_deg", "order_parameter")},
             "fit": summary["fig1d"]["fitted"],
             "concentration": summary["concentration"]["mean"],
-            "time_s": math.fsum(c["seconds"] for c in summary["concentration"]["cases"])}
+            "concentration_solve_time_s": math.fsum(c["seconds"] for c in summary["concentration"]["cases"])}
