@@ -25,6 +25,7 @@ from pathlib import Path
 from fibrousx.geometry import GEOMETRIES, GeometryError
 from fibrousx.loading import Contraction, LoadingError
 from fibrousx.materials import MATERIALS
+from fibrousx.results import read_document
 
 
 class CaseError(ValueError):
@@ -141,13 +142,7 @@ class Case:
     def load(cls, path) -> "Case":
         """From a TOML file (or the JSON a sweep writes for each case)."""
         path = Path(path)
-        try:
-            text = path.read_text()
-            d = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
-        except FileNotFoundError:
-            raise CaseError(f"{path}: no such file") from None
-        except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
-            raise CaseError(f"{path}: {exc}") from None
+        d = read_document(path, json.loads if path.suffix == ".json" else tomllib.loads, CaseError)
         return cls.from_dict(d, name=d.get("name", path.stem) if isinstance(d, dict) else path.stem)
 
     def hash(self) -> str:

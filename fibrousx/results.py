@@ -55,3 +55,15 @@ def atomic_write_text(path, text: str):
 def write_json(path, data: dict):
     """Write ``data`` plus provenance to ``path`` atomically."""
     atomic_write_text(path, json.dumps({**data, "provenance": provenance()}, indent=2, default=_default) + "\n")
+
+
+def read_document(path, parse, error):
+    """``parse`` of the text of ``path`` (json.loads, tomllib.loads); a
+    missing or unparsable file raises ``error`` with one sentence."""
+    path = Path(path)
+    try:
+        return parse(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except ValueError as exc:  # JSONDecodeError, TOMLDecodeError
+        raise error(f"{path}: cannot be read ({exc})") from None

@@ -12,9 +12,9 @@ overrides of dotted case keys::
 
 and/or ``[[cases]]`` tables of overrides (each combined with every grid
 point), and a ``[quick]`` table of overrides for ``--quick``.  Each case runs in ``OUT/<case>/``;
-a case whose results.json exists (converged or failed) is skipped, so an
-interrupted sweep resumes where it stopped (results are written
-atomically).  A failed case is recorded with its error and the sweep goes
+a case whose results.json holds a final result (converged or failed) for
+the same parameters (case hash) is skipped, so an interrupted sweep resumes
+where it stopped (results are written atomically) and a changed case reruns.  A failed case is recorded with its error and the sweep goes
 on.  Cases run in ``workers`` separate processes (``fibrousx run``), or,
 under ``mpirun -n N``, on sub-communicators of ``ranks_per_case`` ranks.
 ``OUT/table.csv`` has one row per case: parameters, measures, status, time.
@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import io
 import itertools
 import json
 import math
@@ -34,7 +35,8 @@ import tomllib
 from pathlib import Path
 
 from fibrousx.case import Case, CaseError
-from fibrousx.results import atomic_write_text
+from fibrousx.results import atomic_write_text, read_document, write_json
+
 
 def _set(d, dotted, value):
     keys = dotted.split(".")
@@ -97,14 +99,8 @@ def apply_quick(study: dict) -> dict:
 
 def load(path, quick=False) -> dict:
     """A study from TOML (with its [quick] variant if ``quick``)."""
-    path = Path(path)
-    try:
-        study = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise CaseError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"{path}: {exc}") from None
-    study.setdefault("name", path.stem)
+    study = read_document(path, tomllib.loads, CaseError)
+    study.setdefault("name", Path(path).stem)
     return apply_quick(study) if quick else study
 
 
@@ -141,8 +137,6 @@ def _row(name, overrides, res):
 def write_table(out: Path, cases, results):
     rows = [_row(name, ov, results.get(name)) for name, ov, _ in cases]
     fields = list(dict.fromkeys(k for r in rows for k in r))
-    import io
-
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=fields)
     w.writeheader()
@@ -174,24 +168,23 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
     if comm.rank == 0:  # one rank decides, so every rank runs the same cases
         todo = [(name, d) for name, _, d in cases if not _finished(out / name, d)]
     todo = comm.bcast(todo, root=0)
-    results = {name: _status(out / name) for name, _, _ in cases}
     t0 = time.perf_counter()
     if comm.rank == 0 and len(todo) < len(cases):
         print(f"{study['name']}: {len(cases) - len(todo)} of {len(cases)} cases already done", flush=True)
     if comm.size > 1:
         _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm)
     else:
-        _run_in_processes(todo, out, workers, fields, cases, results, t0)
+        _run_in_processes(todo, out, workers, fields, len(cases), t0)
     rows = None
     if comm.rank == 0:
         rows = write_table(out, cases, {name: _status(out / name) for name, _, _ in cases})
     return comm.bcast(rows, root=0)
 
 
-def _run_in_processes(todo, out, workers, fields, cases, results, t0):
+def _run_in_processes(todo, out, workers, fields, n_cases, t0):
     pending = list(todo)
     running = []
-    done = sum(1 for r in results.values() if r and r.get("status") != "running")
+    done = n_cases - len(todo)
     while pending or running:
         while pending and len(running) < max(workers, 1):
             name, d = pending.pop(0)
@@ -215,11 +208,9 @@ def _run_in_processes(todo, out, workers, fields, cases, results, t0):
             if res is None:  # died before writing anything: record it
                 res = {"status": "failed", "error": f"process exited with code {proc.returncode}",
                        "case": {"name": name}}
-                from fibrousx.results import write_json
-
                 write_json(out / name / "results.json", res)
             done += 1
-            _progress(done, len(cases), name, res, t0)
+            _progress(done, n_cases, name, res, t0)
 
 
 def _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm):

@@ -4,13 +4,12 @@ how the network was built."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
 from fibrousx.network.graph import Network
 from fibrousx.network.sizing import NetworkError
-from fibrousx.results import write_json
+from fibrousx.results import read_document, write_json
 
 
 def save(net: Network, path):
@@ -19,13 +18,7 @@ def save(net: Network, path):
 
 
 def load(path) -> Network:
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise NetworkError(f"{path}: no such file") from None
-    except json.JSONDecodeError as exc:
-        raise NetworkError(f"{path}: not JSON ({exc})") from None
+    data = read_document(path, json.loads, NetworkError)
     if not isinstance(data, dict) or data.get("kind") != "fibrousx network":
         raise NetworkError(f"{path}: not a network file (write one with `fibrousx network generate`)")
     try:
