@@ -26,9 +26,10 @@ from fibrousx.geometry import GEOMETRIES, GeometryError
 from fibrousx.loading import Contraction, LoadingError
 from fibrousx.materials import MATERIALS
 from fibrousx.results import read_document
+from fibrousx.errors import UserError
 
 
-class CaseError(ValueError):
+class CaseError(UserError):
     """An invalid case configuration."""
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from fibrousx import curves
 from fibrousx.materials import FibrousWang
+from fibrousx.errors import UserError
 
 #: Bounds of the parameters a fit may free.
 BOUNDS = {
@@ -28,7 +29,7 @@ BOUNDS = {
 }
 
 
-class DataError(ValueError):
+class DataError(UserError):
     """A data file that cannot be used for fitting."""
 
 

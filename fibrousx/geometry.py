@@ -16,9 +16,10 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from fibrousx.errors import UserError
 
 
-class GeometryError(ValueError):
+class GeometryError(UserError):
     """Impossible or inconsistent geometry parameters."""
 
 

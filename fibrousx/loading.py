@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from fibrousx.errors import UserError
 
 
-class LoadingError(ValueError):
+class LoadingError(UserError):
     """An impossible contraction."""
 
 

@@ -22,6 +22,7 @@ from fibrousx import meshing
 from fibrousx.forms import hyperelastic_forms
 from fibrousx.solver import NewtonSolver, continuation
 from fibrousx.stress import with_constants
+from fibrousx.errors import UserError
 
 BOUNDARY_KINDS = ("fixed", "roller", "free")
 
@@ -36,7 +37,7 @@ NORMAL_COMPONENT = {
 IMPOSED = {"axis": "roller", "axis_top": "roller", "sym_x": "roller", "sym_y": "roller", "sym_z": "roller"}
 
 
-class BoundaryError(ValueError):
+class BoundaryError(UserError):
     """A boundary condition that does not apply to the geometry."""
 
 

@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from fibrousx.errors import UserError
 
 #: Specific volume of collagen v_c (ml/g), App. A.
 SPECIFIC_VOLUME = 0.73
 
 
-class NetworkError(ValueError):
+class NetworkError(UserError):
     """A network that cannot be built or loaded as asked."""
 
 

@@ -1,0 +1,20 @@
+"""The two kinds of failure, and their exit codes.
+
+A :class:`UserError` is bad input or an impossible request: the command ends
+with :data:`EXIT_USER` and one sentence naming the key, file or value.  A run
+whose computation fails (load stepping stops short of the full load, a study
+with failed cases) ends with :data:`EXIT_FAILED` after writing what it has.
+Anything else is a bug: :data:`EXIT_INTERNAL`, a short message, and the
+traceback in the run's log.
+"""
+
+from __future__ import annotations
+
+EXIT_FAILED = 1
+EXIT_USER = 2
+EXIT_INTERNAL = 3
+
+
+class UserError(ValueError):
+    """Bad input or an impossible request; its message is one sentence that
+    names the offending key, file or value."""
