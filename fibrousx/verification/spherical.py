@@ -8,7 +8,9 @@
   stationary when (d/dX)(X² ∂W/∂λ_r) = 2X ∂W/∂λ_θ (one hoop direction);
   expanded into r'' and solved with scipy's ``solve_bvp``.  It shares only
   the 1-D fibre law with the finite-element code (W_b's derivatives are
-  written out here by hand).
+  written out here by hand).  It represents the materials whose energy is
+  the neo-Hookean W_b plus Σ f(λ_a) of the principal stretches
+  (:data:`REPRESENTED`) and refuses the others.
 """
 
 from __future__ import annotations
@@ -16,6 +18,26 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from fibrousx.errors import UserError
+from fibrousx.materials import FibrousWang, NeoHookean, PrincipalExponential
+
+#: W = neo-Hookean W_b (+ Σ f(λ_a) of the principal stretches).  Not
+#: IsochoricExponential (its fibres see J^(-1/3) λ_a) nor LinearElastic.
+REPRESENTED = (NeoHookean, FibrousWang, PrincipalExponential)
+
+
+class MaterialError(UserError):
+    """A material the radial reference solver cannot represent."""
+
+
+def check_material(material):
+    """Refuse a material outside :data:`REPRESENTED` (exact types: a subclass
+    may change the energy)."""
+    if type(material) not in REPRESENTED:
+        names = ", ".join(cls.__name__ for cls in REPRESENTED)
+        raise MaterialError(f"the radial reference solver cannot represent {type(material).__name__}; "
+                            f"it solves {names} only (neo-Hookean bulk plus a law of the principal stretches)")
 
 
 def decay_exponent(chi: float) -> float:
@@ -42,6 +64,7 @@ def fit_decay_exponent(X, u_over_u0, L, R=1.0):
 def principal_stress(material, lam):
     """∂W/∂λ_a for principal stretches lam (…, 3): neo-Hookean bulk plus
     Σ f(λ_a) (FibrousWang, PrincipalExponential) or none (NeoHookean)."""
+    check_material(material)
     lam = np.asarray(lam, dtype=float)
     mu, kappa = material.shear_modulus, material.bulk_modulus
     J = np.prod(lam, axis=-1)[..., None]
@@ -82,6 +105,7 @@ def solve_radial(material, strain, L, R=1.0, tol=1e-9, nodes=400) -> RadialSolut
     u(R) = −strain·R inside a shell fixed at X = L."""
     from scipy.integrate import solve_bvp
 
+    check_material(material)
     h = 1e-6
 
     def stresses(lr, lt):
