@@ -95,7 +95,6 @@ def taylor_case(name, dim, degree):
     import basix
     import dolfinx
     import dolfinx.fem.petsc
-    import ufl
 
     from fibrousx import compat
     from fibrousx.forms import hyperelastic_forms, quadrature_degree
@@ -189,8 +188,8 @@ def test_fibres_in_every_branch(case):
 def test_steps_cross_no_kink(case):
     """No fibre stretch at a quadrature point comes within its change over the
     largest step of 1 (a step across it would leave an O(h) remainder of J: a
-    kink, not a bug; measured with another seed: rates 1.9 → 1.06 as h falls,
-    until h v no longer crosses the kink)."""
+    kink, not a bug; measured with seed 0 and h0 = 1e-2, IsochoricExponential
+    3D P2: rates 1.9 → 1.06 as h falls, until h v no longer crosses λ̄ = 1)."""
     c = taylor_case(*case)
     stretch = KINKED_STRETCHES[case[0]]
     s0, s1 = stretch(c.F(c.u0)) - 1, stretch(c.F(c.u0 + STEPS[0] * c.v)) - 1
@@ -204,7 +203,8 @@ def test_residual_is_the_derivative_of_the_energy(case):
     E0, dE = c.Pi(c.u0), c.R(c.u0) @ c.v
     remainders = [abs(c.Pi(c.u0 + h * c.v) - E0 - h * dE) for h in STEPS]
     observed = rates(remainders)
-    print(f"{case_id(case)}: energy → residual remainders {np.array(remainders)}, rates {observed}")
+    print(f"{case_id(case)}: energy → residual: remainder {remainders[0]:.2e} → {remainders[-1]:.2e}, "
+          f"rates {observed.min():.4f}–{observed.max():.4f}")
     assert observed.min() >= 1.9
 
 
@@ -216,9 +216,10 @@ def test_jacobian_is_the_derivative_of_the_residual(case):
     if case[0] == "LinearElastic":
         # R is linear in u: the remainder is round-off of R's assembly only
         scale = np.linalg.norm(R0)
-        print(f"{case_id(case)}: residual → Jacobian remainders / |R(u0)| {np.array(remainders) / scale}")
+        print(f"{case_id(case)}: residual → Jacobian: remainder / |R(u0)| ≤ {max(remainders) / scale:.2e} (linear)")
         assert max(remainders) < 5e-15 * scale  # measured ≤ 2.1e-15, tolerance 5e-15
         return
     observed = rates(remainders)
-    print(f"{case_id(case)}: residual → Jacobian remainders {np.array(remainders)}, rates {observed}")
+    print(f"{case_id(case)}: residual → Jacobian: remainder {remainders[0]:.2e} → {remainders[-1]:.2e}, "
+          f"rates {observed.min():.4f}–{observed.max():.4f}")
     assert observed.min() >= 1.9
