@@ -1,15 +1,13 @@
 """Quadrature-degree convergence of the fibrous energy and residual at m = 30.
 
 W is not polynomial, so the forms use a fixed quadrature degree
-(:func:`fibrousx.forms.quadrature_degree`: 2 for P2 in 3D, 3 for P2 in the
-axisymmetric setting).  At the finite-strain state of a spherical cell
-contracting by 25 % (the radial reference solution of the FE tests,
-interpolated into P2 on a mesh graded as the project's), the energy Π_q and
+(:func:`fibrousx.forms.quadrature_degree`: 2 for P2 in 3D, 3 for P2 and 2
+for P1 in the axisymmetric setting).  At the finite-strain state of a
+spherical cell contracting by 25 % (the radial reference solution of the FE
+tests, interpolated on a mesh graded as the project's), the energy Π_q and
 the residual R_q assembled at degree q converge, as q grows, to a reference
 at a high degree; the test states the error at the project's degree.
 """
-
-import functools
 
 import numpy as np
 import pytest
@@ -32,7 +30,6 @@ H_CELL, GROWTH, CELLS_ALONG = 0.1, 0.2, 15
 DEGREES = {3: (1, 2, 3, 4, 6, 8, 12), 2: (1, 2, 3, 4, 6, 8, 12, 16)}
 
 
-@functools.cache
 def quadrature_errors(dim, degree):
     """{q: (relative error of Π_q, ‖R_q − R_ref‖/‖R_ref‖)} for Lagrange
     ``degree`` in ``dim`` (2: axisymmetric), against the highest q of DEGREES.
