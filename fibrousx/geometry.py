@@ -16,6 +16,10 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+
+import numpy as np
+
+from fibrousx import validation
 from fibrousx.errors import UserError
 
 
@@ -23,11 +27,14 @@ class GeometryError(UserError):
     """Impossible or inconsistent geometry parameters."""
 
 
-def _positive(obj, *names):
-    for name in names:
-        value = getattr(obj, name)
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0 or not math.isfinite(value):
-            raise GeometryError(f"{type(obj).__name__}: {name} = {value!r} must be a positive number")
+def _length(default, doc=""):
+    """A positive length (finite)."""
+    return validation.param(float, 0, lo_open=True, default=default, doc=doc)
+
+
+#: Area of the equilateral triangle and volume of the regular tetrahedron of
+#: edge h, over h^dim: the element a size field h asks for.
+_ELEMENT_MEASURE = {2: math.sqrt(3) / 4, 3: 1 / (6 * math.sqrt(2))}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -36,10 +43,10 @@ class Geometry:
     growing linearly by ``growth`` per unit distance up to ``h_max``; geometric
     ``order`` 1 or 2 (2 for P2 elements on curved boundaries)."""
 
-    h_cell: float = 0.1
-    growth: float = 0.2
-    h_max: float = 5.0
-    order: int = 1
+    h_cell: float = _length(0.1, "element size at the cell")
+    growth: float = _length(0.2, "growth of the element size per unit distance from the cell")
+    h_max: float = _length(5.0, "largest element size")
+    order: int = validation.param(int, choices=(1, 2), default=1, doc="geometric order of the mesh")
 
     TAGS = {}
     dim = 2
@@ -48,12 +55,48 @@ class Geometry:
     interface_components = None
 
     def check(self):
-        _positive(self, "h_cell", "growth", "h_max")
-        if self.order not in (1, 2):
-            raise GeometryError(f"{type(self).__name__}: order = {self.order!r} must be 1 or 2")
+        validation.validate(self, GeometryError)
 
     def __post_init__(self):
         self.check()
+
+    # -- the element count before gmsh runs ---------------------------------
+    def size(self, d):
+        """The size field at distance d from the refined entity (the cell):
+        h = min(h_cell + growth d, h_max), as :meth:`_size_field` gives gmsh."""
+        return np.minimum(self.h_cell + self.growth * np.asarray(d, dtype=float), self.h_max)
+
+    def estimated_elements(self, resolution=None) -> float:
+        """The number of triangles (2D) or tetrahedra (3D) gmsh makes, from
+        the size field: N = ∫ dΩ / (c h(d)^dim), with c h^dim the measure of
+        the equilateral element of edge h.  Written N = ∫ S(d)/(c h(d)^dim) dd,
+        S(d) the measure of the level set {dist = d} in the domain: away from
+        the cell S comes from the distances of a regular grid of points
+        (``resolution`` per axis), near it from the refined entity's measure
+        S0 and the grid's volume within d0 = two grid spacings, so a size of
+        1e-9 costs nothing to estimate.  Needs neither gmsh nor a mesh."""
+        from scipy.spatial import cKDTree
+
+        lo, hi, inside, entity, S0 = self._refinement()
+        n = resolution or (200 if self.dim == 2 else 30)
+        axes = [np.linspace(a, b, n, endpoint=False) + (b - a) / (2 * n) for a, b in zip(lo, hi)]
+        points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, self.dim)
+        points = points[inside(points)]
+        cell = float(np.prod((np.asarray(hi) - np.asarray(lo)) / n))
+        d = cKDTree(entity).query(points)[0]
+        d0 = 2 * max((b - a) / n for a, b in zip(lo, hi))
+        c = _ELEMENT_MEASURE[self.dim]
+        far = float(np.sum(cell / (c * self.size(d[d > d0]) ** self.dim)))
+        V0 = cell * np.count_nonzero(d <= d0)
+        s = d0 * np.geomspace(1e-16, 1.0, 2000)
+        S = np.maximum(S0 + 2 * (V0 - S0 * d0) * s / d0**2, 0.0)  # S(0) = S0, ∫_0^d0 S = V0
+        near = float(np.trapezoid(S / (c * self.size(s) ** self.dim), s))
+        return far + near
+
+    def _refinement(self):
+        """(box lower corner, upper corner, inside(points) → mask, points on
+        the entity the size field refines towards, that entity's measure)."""
+        raise NotImplementedError
 
     def parameters(self) -> dict:
         return {"type": type(self).__name__, **dataclasses.asdict(self)}
@@ -100,13 +143,13 @@ class CellInMatrix(Geometry):
     distance 2 z0 (Fig. 6a–c).
     """
 
-    a: float = 1.0
-    b: float = 1.0
-    L: float = 20.0
-    z0: float = 0.0
-    outer: str = "box"
-    dim: int = 2
-    symmetric: bool = True
+    a: float = _length(1.0, "semi-axis of the cell across its long axis")
+    b: float = _length(1.0, "semi-axis along the long axis z")
+    L: float = _length(20.0, "size of the matrix")
+    z0: float = validation.param(float, 0, default=0.0, doc="height of the cell centre (a pair of cells)")
+    outer: str = validation.param(str, choices=("box", "sphere"), default="box", doc="shape of the matrix")
+    dim: int = validation.param(int, choices=(2, 3), default=2, doc="2 (axisymmetric) or 3")
+    symmetric: bool = validation.param(bool, default=True, doc="model a quarter/octant (False: the full 3D box)")
 
     TAGS = {"matrix": 1, "cell": 1, "axis": 2, "sym_z": 3, "outer_r": 4, "outer_z": 5,
             "sym_y": 6, "outer_y": 7, "outer": 8, "axis_top": 9}
@@ -118,8 +161,8 @@ class CellInMatrix(Geometry):
     @classmethod
     def spheroid(cls, *, R=1.0, alpha=0.0, **kw):
         """Prolate spheroid of size R = a^(2/3) b^(1/3) and shape α = 1 − a/b (NOTES 6)."""
-        if not 0 <= alpha < 1:
-            raise GeometryError(f"CellInMatrix: alpha = {alpha!r} must be in [0, 1)")
+        validation.check("CellInMatrix:", "R", R, lo=0, lo_open=True, error=GeometryError)
+        validation.check("CellInMatrix:", "alpha", alpha, lo=0, hi=1, hi_open=True, error=GeometryError)
         return cls(a=R * (1 - alpha) ** (1 / 3), b=R * (1 - alpha) ** (-2 / 3), **kw)
 
     @property
@@ -132,18 +175,13 @@ class CellInMatrix(Geometry):
 
     def check(self):
         super().check()
-        _positive(self, "a", "b", "L")
         name = type(self).__name__
-        if self.dim not in (2, 3):
-            raise GeometryError(f"{name}: dim = {self.dim!r} must be 2 (axisymmetric) or 3")
-        if self.outer not in ("box", "sphere"):
-            raise GeometryError(f"{name}: outer = {self.outer!r} must be 'box' or 'sphere'")
         if self.outer == "sphere" and (self.a != self.b or self.z0):
             raise GeometryError(f"{name}: outer = 'sphere' needs a spherical cell (a = b) at the origin")
         if not self.symmetric and (self.dim != 3 or self.outer != "box"):
             raise GeometryError(f"{name}: symmetric = False is the full 3D box (dim = 3, outer = 'box')")
-        if self.z0 < 0 or (self.z0 and self.dim != 2):
-            raise GeometryError(f"{name}: z0 = {self.z0!r} must be >= 0 (and only for dim = 2)")
+        if self.z0 and self.dim != 2:
+            raise GeometryError(f"{name}: z0 = {self.z0!r} is for dim = 2 only")
         if self.z0 and self.z0 <= self.b:
             raise GeometryError(f"{name}: cells overlap: centre distance 2 z0 = {2 * self.z0:g} <= 2b = {2 * self.b:g}")
         extent = max(self.a, self.z0 + self.b)
@@ -151,6 +189,29 @@ class CellInMatrix(Geometry):
             raise GeometryError(f"{name}: the cell (extent {extent:g}) does not fit in the matrix L = {self.L:g}")
         if self.h_cell > min(self.a, self.b) / 2:
             raise GeometryError(f"{name}: h_cell = {self.h_cell:g} is too coarse for a cell of semi-axes {self.a:g}, {self.b:g}")
+
+    def _refinement(self):
+        a, b, z0, L = self.a, self.b, self.z0, self.L
+        if self.dim == 2:  # the cell's arc x = a sin t, z = z0 + b cos t in the (r, z) quarter
+            t = np.linspace(0, np.pi if z0 else np.pi / 2, 1001)
+            entity = np.column_stack([a * np.sin(t), z0 + b * np.cos(t)])
+            S0 = float(np.sum(np.linalg.norm(np.diff(entity, axis=0), axis=1)))
+            lo, hi = (0.0, 0.0), (L, L)
+        else:  # the spheroid's octant, or all of it
+            theta = np.linspace(0, np.pi / 2 if self.symmetric else np.pi, 61)
+            phi = np.linspace(0, np.pi / 2 if self.symmetric else 2 * np.pi, 61 if self.symmetric else 241)
+            T, P = np.meshgrid(theta, phi, indexing="ij")
+            entity = np.column_stack([(a * np.sin(T) * np.cos(P)).ravel(), (a * np.sin(T) * np.sin(P)).ravel(),
+                                      (b * np.cos(T)).ravel()])
+            dA = a * np.sin(theta) * np.sqrt((b * np.sin(theta)) ** 2 + (a * np.cos(theta)) ** 2)
+            S0 = float(np.trapezoid(dA, theta) * (phi[-1] - phi[0]))
+            lo, hi = ((0.0,) * 3, (L,) * 3) if self.symmetric else ((-L,) * 3, (L,) * 3)
+
+        def inside(p):
+            q = (p[:, :-1] ** 2).sum(axis=1) / a**2 + (p[:, -1] - z0) ** 2 / b**2
+            return (q > 1) & ((p**2).sum(axis=1) <= L**2 if self.outer == "sphere" else True)
+
+        return lo, hi, inside, entity, S0
 
     def build(self, gmsh):
         occ = gmsh.model.occ
@@ -254,9 +315,9 @@ class Substrate(Geometry):
     radius R on its top surface (axisymmetric, (r, z) ∈ [0, L] × [−H, 0];
     Sec. 3.4, NOTES 13)."""
 
-    R: float = 1.0
-    H: float = 2.0
-    L: float = 10.0
+    R: float = _length(1.0, "radius of the cell patch")
+    H: float = _length(2.0, "thickness of the gel")
+    L: float = _length(10.0, "radius of the gel disc")
 
     TAGS = {"matrix": 1, "cell": 1, "axis": 2, "bottom": 3, "side": 4, "free_top": 5}
     interface_components = (0,)  # the patch's radial displacement only
@@ -264,11 +325,13 @@ class Substrate(Geometry):
 
     def check(self):
         super().check()
-        _positive(self, "R", "H", "L")
         if self.R >= self.L:
             raise GeometryError(f"Substrate: the cell patch R = {self.R:g} does not fit on the disc L = {self.L:g}")
         if self.h_cell > min(self.R, self.H) / 2:
             raise GeometryError(f"Substrate: h_cell = {self.h_cell:g} is too coarse for R = {self.R:g}, H = {self.H:g}")
+
+    def _refinement(self):  # the patch's edge point (R, 0) of the (r, z) section
+        return (0.0, -self.H), (self.L, 0.0), lambda p: np.ones(len(p), dtype=bool), np.array([[self.R, 0.0]]), 0.0
 
     def build(self, gmsh):
         geo = gmsh.model.geo
@@ -301,11 +364,11 @@ class SubstratePair(Geometry):
     through both centres (both symmetry planes); the slab extends to x = Lx,
     y = Ly.  The patch at (d/2, 0, 0) pulls in-plane towards its centre."""
 
-    R: float = 1.0
-    d: float = 10.0
-    H: float = 2.0
-    Lx: float = 15.0
-    Ly: float = 10.0
+    R: float = _length(1.0, "radius of each cell patch")
+    d: float = _length(10.0, "centre distance of the patches")
+    H: float = _length(2.0, "thickness of the gel")
+    Lx: float = _length(15.0, "extent of the quarter slab along the line of the cells")
+    Ly: float = _length(10.0, "extent of the quarter slab across it")
 
     dim = 3
     axisymmetric = False
@@ -318,13 +381,19 @@ class SubstratePair(Geometry):
 
     def check(self):
         super().check()
-        _positive(self, "R", "d", "H", "Lx", "Ly")
         if self.d <= 2 * self.R:
             raise GeometryError(f"SubstratePair: cells overlap: d = {self.d:g} <= 2R = {2 * self.R:g}")
         if self.d / 2 + self.R >= self.Lx or self.R >= self.Ly:
             raise GeometryError(f"SubstratePair: the patches do not fit on the slab (Lx = {self.Lx:g}, Ly = {self.Ly:g})")
         if self.h_cell > min(self.R, self.H) / 2:
             raise GeometryError(f"SubstratePair: h_cell = {self.h_cell:g} is too coarse for R = {self.R:g}, H = {self.H:g}")
+
+    def _refinement(self):  # the half patch on the top surface z = 0, y >= 0
+        r, psi = np.meshgrid(np.linspace(0, self.R, 101), np.linspace(0, np.pi, 201), indexing="ij")
+        entity = np.column_stack([(self.d / 2 + r * np.cos(psi)).ravel(), (r * np.sin(psi)).ravel(),
+                                  np.zeros(r.size)])
+        return ((0.0, 0.0, -self.H), (self.Lx, self.Ly, 0.0), lambda p: np.ones(len(p), dtype=bool), entity,
+                math.pi * self.R**2 / 2)
 
     def build(self, gmsh):
         occ = gmsh.model.occ

@@ -11,31 +11,32 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
-import numbers
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import ufl
 
+from fibrousx import validation
+from fibrousx.errors import UserError
 from fibrousx.fibre_laws import Exponential, SmoothedPiecewise
 
 INF = math.inf
+#: Largest exponents: (1 + y)^(m+2) overflows double precision at a fibre
+#: strain y = 1 beyond m ≈ 1020, and λt^n underflows for λt = 10⁻³ beyond
+#: n ≈ 100 (the paper uses m ≤ 30, n = 5).
+M_MAX = 1000.0
+N_MAX = 100.0
 
 
-def param(lo=-INF, hi=INF, *, lo_open=True, hi_open=True, default=None, doc=""):
-    """A material parameter with its admissible interval (open by default)."""
-    return field(default=default, metadata={"range": (lo, hi, lo_open, hi_open), "doc": doc})
+class MaterialError(UserError):
+    """A material parameter of the wrong type or outside its range."""
 
 
-def _check_range(cls_name, name, value, spec):
-    lo, hi, lo_open, hi_open = spec
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or math.isnan(value):
-        raise TypeError(f"{cls_name}: parameter {name} = {value!r} is not a real number")
-    below = value <= lo if lo_open else value < lo
-    above = value >= hi if hi_open else value > hi
-    if below or above:
-        interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-        raise ValueError(f"{cls_name}: parameter {name} = {value!r} is outside the allowed range {interval}")
+def param(lo=-INF, hi=INF, *, lo_open=True, hi_open=True, default=None, optional=False, doc=""):
+    """A material parameter with its admissible interval (open by default);
+    None only where the parameter may come from an alternative (``optional``)."""
+    return validation.param(float, lo, hi, lo_open=lo_open, hi_open=hi_open, optional=optional, default=default,
+                            doc=doc)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,23 +45,21 @@ class Material(abc.ABC):
 
     def __post_init__(self):
         self._resolve()
-        for f in dataclasses.fields(self):
-            if "range" in f.metadata:
-                _check_range(type(self).__name__, f.name, getattr(self, f.name), f.metadata["range"])
+        validation.validate(self, MaterialError)
 
     def _resolve(self):
         """Fill parameters given through alternatives (e.g. μ, κ for E_b, ν)."""
 
     def _set(self, name, value):
+        """Set a parameter derived from the given ones; it must come out finite."""
+        if not math.isfinite(value):
+            raise MaterialError(f"{type(self).__name__}: {name} = {value!r} (derived from the given parameters) "
+                                "overflows: give parameters of moderate size")
         object.__setattr__(self, name, value)
 
     def _check(self, *names):
-        """Validate the named (given) parameters now, before conversions use them."""
-        fields = type(self).__dataclass_fields__
-        for name in names:
-            value = getattr(self, name)
-            if value is not None:
-                _check_range(type(self).__name__, name, value, fields[name].metadata["range"])
+        """Validate the named parameters now, before conversions use them."""
+        validation.validate(self, MaterialError, names)
 
     @abc.abstractmethod
     def strain_energy(self, kin):
@@ -77,18 +76,17 @@ def _bulk_from_alternatives(mat):
     name = type(mat).__name__
     if E_b is None and nu is None:
         if mu is None or kappa is None:
-            raise TypeError(f"{name}: give the bulk moduli as (E_b, nu) or as (mu, kappa)")
-        _check_range(name, "mu", mu, (0, INF, True, True))
-        _check_range(name, "kappa", kappa, (0, INF, True, True))
+            raise MaterialError(f"{name}: give the bulk moduli as (E_b, nu) or as (mu, kappa)")
+        mat._check("mu", "kappa")
         mat._set("E_b", 9 * kappa * mu / (3 * kappa + mu))
         mat._set("nu", (3 * kappa - 2 * mu) / (2 * (3 * kappa + mu)))
     elif E_b is None or nu is None:
-        raise TypeError(f"{name}: give both E_b and nu (or mu and kappa)")
+        raise MaterialError(f"{name}: give both E_b and nu (or mu and kappa)")
     elif mu is not None or kappa is not None:
-        raise TypeError(f"{name}: give the bulk moduli as (E_b, nu) or as (mu, kappa), not both")
-    mat._set("mu", None)
-    mat._set("kappa", None)
+        raise MaterialError(f"{name}: give the bulk moduli as (E_b, nu) or as (mu, kappa), not both")
     mat._check("E_b", "nu")
+    object.__setattr__(mat, "mu", None)
+    object.__setattr__(mat, "kappa", None)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,8 +96,8 @@ class NeoHookean(Material):
 
     E_b: float = param(0, doc="Young's modulus of the bulk (isotropic) part")
     nu: float = param(-1, 0.5, doc="Poisson ratio of the bulk part")
-    mu: float | None = field(default=None, metadata={"doc": "shear modulus (alternative input)"})
-    kappa: float | None = field(default=None, metadata={"doc": "bulk modulus (alternative input)"})
+    mu: float | None = param(0, optional=True, doc="shear modulus (alternative input)")
+    kappa: float | None = param(0, optional=True, doc="bulk modulus (alternative input)")
 
     def _resolve(self):
         _bulk_from_alternatives(self)
@@ -134,18 +132,18 @@ class FibrousWang(NeoHookean):
     is accepted with a warning stating the fibre stress at F = I.
     """
 
-    chi: float | None = param(0, lo_open=False, doc="fibre stiffness ratio χ")
-    E_f: float | None = param(0, lo_open=False, doc="fibre modulus")
+    chi: float | None = param(0, lo_open=False, optional=True, doc="fibre stiffness ratio χ")
+    E_f: float | None = param(0, lo_open=False, optional=True, doc="fibre modulus")
     lambda_c: float = param(1, lo_open=False, doc="critical stretch λc")
-    lambda_t: float | None = param(0, lo_open=False, doc="transition width λt")
-    m: float = param(0, lo_open=False, doc="strain-hardening exponent m")
-    n: float = param(1, lo_open=False, default=5.0, doc="transition exponent n")
+    lambda_t: float | None = param(0, lo_open=False, optional=True, doc="transition width λt")
+    m: float = param(0, M_MAX, lo_open=False, hi_open=False, doc="strain-hardening exponent m")
+    n: float = param(1, N_MAX, lo_open=False, hi_open=False, default=5.0, doc="transition exponent n")
 
     def _resolve(self):
         super()._resolve()
         name = type(self).__name__
         if (self.chi is None) == (self.E_f is None):
-            raise TypeError(f"{name}: give the fibre stiffness as exactly one of chi or E_f")
+            raise MaterialError(f"{name}: give the fibre stiffness as exactly one of chi or E_f")
         self._check("chi", "E_f", "lambda_c", "m", "n")
         if self.E_f is None:
             self._set("E_f", self._fibre_modulus_from_chi(self.chi))
@@ -153,6 +151,10 @@ class FibrousWang(NeoHookean):
             self._set("chi", self._chi_from_fibre_modulus(self.E_f))
         if self.lambda_t is None:
             self._set("lambda_t", 0.25 * (self.lambda_c - 1))
+        self._check("lambda_t")
+        if 0 < self.lambda_t and self.lambda_t ** self.n < 1e-300:
+            raise MaterialError(f"{name}: lambda_t = {self.lambda_t:g} with n = {self.n:g} underflows "
+                                "(lambda_t^n < 1e-300): choose a smaller n or a wider lambda_t")
 
     def __post_init__(self):
         super().__post_init__()
@@ -199,14 +201,14 @@ class PrincipalExponential(NeoHookean):
     defines it (note: App. D says χ = 0.2 while the Fig. 7 caption says 0.25).
     """
 
-    chi: float | None = param(0, lo_open=False, doc="χ of App. D (through C_k1)")
-    C_k1: float | None = param(0, lo_open=False, doc="initial fibre stiffness C_k1")
+    chi: float | None = param(0, lo_open=False, optional=True, doc="χ of App. D (through C_k1)")
+    C_k1: float | None = param(0, lo_open=False, optional=True, doc="initial fibre stiffness C_k1")
     C_k2: float = param(0, doc="exponential hardening C_k2")
 
     def _resolve(self):
         super()._resolve()
         if (self.chi is None) == (self.C_k1 is None):
-            raise TypeError(f"{type(self).__name__}: give exactly one of chi or C_k1")
+            raise MaterialError(f"{type(self).__name__}: give the fibre stiffness as exactly one of chi or C_k1")
         self._check("chi", "C_k1")
         if self.C_k1 is None:
             self._set("C_k1", self._fibre_modulus_from_chi(self.chi))
