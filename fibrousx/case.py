@@ -17,16 +17,19 @@ Every unknown key is reported with the keys allowed in its place.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fibrousx.geometry import GEOMETRIES, GeometryError
-from fibrousx.loading import Contraction, LoadingError
+from fibrousx import validation
+from fibrousx.errors import UserError
+from fibrousx.geometry import GEOMETRIES, boundary_conditions
+from fibrousx.loading import Contraction
 from fibrousx.materials import MATERIALS
 from fibrousx.results import read_document
-from fibrousx.errors import UserError
 
 
 class CaseError(UserError):
@@ -34,23 +37,30 @@ class CaseError(UserError):
 
 
 SECTIONS = ("name", "geometry", "material", "loading", "boundaries", "solver", "measures")
-SOLVER_KEYS = ("degree", "initial_increment", "min_increment", "max_increment", "petsc")
+SOLVER_KEYS = ("degree", "initial_increment", "min_increment", "max_increment", "max_elements", "petsc")
 LOADING_FORMS = (("strain",), ("epsilon_a", "epsilon_b"), ("volume_contraction", "beta"))
+
+#: Default limit on the estimated element count (``[solver] max_elements``):
+#: about 2 GB for the P2 LU (2D) or GAMG (3D) solve of the largest such mesh.
+MAX_ELEMENTS = 1_000_000
 
 
 def _unknown(where, keys, allowed):
-    bad = sorted(set(keys) - set(allowed))
+    bad = sorted(set(keys) - set(allowed), key=str)
     if bad:
         raise CaseError(f"[{where}]: unknown key{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
                         f"allowed: {', '.join(allowed)}")
 
 
+def _table(d, key, default=None) -> dict:
+    return dict(validation.table(f"[{key}]", d.get(key, default), CaseError))
+
+
 def _typed(where, table, registry):
-    if not isinstance(table, dict):
-        raise CaseError(f"[{where}] must be a table")
     kind = table.get("type")
-    if kind not in registry:
-        raise CaseError(f"[{where}]: type = {kind!r}; choose one of {', '.join(registry)}")
+    if not isinstance(kind, str) or kind not in registry:
+        raise CaseError(f"[{where}] type = {validation.show(kind)}: "
+                        f"choose one of {', '.join(registry)}")
     return registry[kind], {k: v for k, v in table.items() if k != "type"}
 
 
@@ -82,6 +92,50 @@ def _contraction(table):
     raise CaseError(f"[loading]: give one of {' | '.join(', '.join(f) for f in LOADING_FORMS)}; got {', '.join(keys) or 'nothing'}")
 
 
+def _section(where, build, table):
+    """``build(table)``, its input errors named by their section."""
+    try:
+        return build(table)
+    except CaseError:
+        raise
+    except UserError as exc:
+        raise CaseError(f"[{where}] {exc}") from None
+
+
+def _petsc(options) -> dict:
+    """PETSc options: names to strings, finite numbers or booleans."""
+    for key, value in options.items():
+        if not (isinstance(value, (str, bool)) or (isinstance(value, (int, float)) and math.isfinite(value))):
+            raise CaseError(f"[solver] petsc {key} = {validation.show(value)}: "
+                            "must be a string, a finite number or true/false")
+    return options
+
+
+def _stepping(solver) -> dict:
+    steps = {"initial_increment": 0.25, "min_increment": 1e-3, "max_increment": 0.5, **solver}
+    for key, value in steps.items():
+        validation.check("[solver]", key, value, lo=0, hi=1, lo_open=True, error=CaseError)
+    if not steps["min_increment"] <= steps["initial_increment"]:
+        raise CaseError(f"[solver] min_increment = {steps['min_increment']!r} exceeds "
+                        f"initial_increment = {steps['initial_increment']!r}")
+    return solver
+
+
+@functools.lru_cache(maxsize=256)
+def _estimated_elements(geometry) -> float:
+    return geometry.estimated_elements()
+
+
+def _element_guard(geometry, limit):
+    """Refuse a mesh whose estimated element count exceeds ``limit``."""
+    n = _estimated_elements(geometry)
+    if not n <= limit:  # nan (an overflowing domain) too
+        sizes = ", ".join(f"{k} = {getattr(geometry, k):g}" for k in ("h_cell", "growth", "h_max", *geometry.EXTENT))
+        count = f"about {n:.2g}" if math.isfinite(n) else "too many"
+        raise CaseError(f"[geometry] {sizes}: the mesh would have {count} elements, more than "
+                        f"[solver] max_elements = {limit}; coarsen the mesh or raise max_elements")
+
+
 @dataclass
 class Case:
     name: str
@@ -97,54 +151,50 @@ class Case:
 
     @classmethod
     def from_dict(cls, d: dict, name="case") -> "Case":
+        """A case from its sections; every input error is one CaseError
+        naming the section and key, raised before anything is built."""
+        validation.table("a case", d, CaseError)
         _unknown("case", d, SECTIONS)
+        name = validation.file_name("name", d.get("name", name), CaseError)
         for key in ("geometry", "material", "loading"):
             if key not in d:
                 raise CaseError(f"missing section [{key}]")
-        try:
-            geometry = _geometry(d["geometry"])
-            material = _material(d["material"])
-            contraction = _contraction(d["loading"])
-        except (GeometryError, LoadingError, TypeError, ValueError) as exc:
-            if isinstance(exc, CaseError):
-                raise
-            raise CaseError(str(exc)) from None
-        solver = dict(d.get("solver", {}))
+        geometry = _section("geometry", _geometry, _table(d, "geometry"))
+        material = _section("material", _material, _table(d, "material"))
+        contraction = _section("loading", _contraction, _table(d, "loading"))
+        solver = _table(d, "solver", {})
         _unknown("solver", solver, SOLVER_KEYS)
-        degree = solver.pop("degree", 2)
-        petsc = solver.pop("petsc", {})
-        steps = {"initial_increment": 0.25, "min_increment": 1e-3, "max_increment": 0.5, **solver}
-        for key, value in steps.items():
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 1:
-                raise CaseError(f"[solver]: {key} = {value!r} must be a number in (0, 1]")
-        if not steps["min_increment"] <= steps["initial_increment"]:
-            raise CaseError(f"[solver]: min_increment = {steps['min_increment']!r} exceeds "
-                            f"initial_increment = {steps['initial_increment']!r}")
-        if degree not in (1, 2):
-            raise CaseError(f"[solver]: degree = {degree!r}; allowed: 1, 2")
-        measures = dict(d.get("measures", {}))
+        degree = validation.check("[solver]", "degree", solver.pop("degree", 2), int, choices=(1, 2),
+                                  error=CaseError)
+        petsc = _petsc(dict(validation.table("[solver] petsc", solver.pop("petsc", {}), CaseError)))
+        limit = validation.check("[solver]", "max_elements", solver.pop("max_elements", MAX_ELEMENTS), int, lo=1,
+                                 error=CaseError)
+        stepping = _stepping(solver)
+        measures = _table(d, "measures", {})
         _unknown("measures", measures, ("lambda_c",))
-        boundaries = d.get("boundaries", {})
-        if not isinstance(boundaries, dict):
-            raise CaseError("[boundaries] must be a table")
-        from fibrousx.problem import BoundaryError, boundary_conditions
-
-        try:
-            boundary_conditions(geometry, boundaries)
-        except BoundaryError as exc:
-            raise CaseError(f"[boundaries]: {exc}") from None
+        lambda_c = measures.get("lambda_c", getattr(material, "lambda_c", None))
+        if "lambda_c" in measures:
+            validation.check("[measures]", "lambda_c", lambda_c, lo=1, error=CaseError)
+        boundaries = _table(d, "boundaries", {})
+        _section("boundaries", lambda b: boundary_conditions(geometry, b), boundaries)
         if degree == 2 and geometry.order == 1:
             geometry = dataclasses.replace(geometry, order=2)  # curved cell boundary for P2
-        return cls(name=d.get("name", name), geometry=geometry, material=material, contraction=contraction,
-                   boundaries=boundaries, degree=degree, stepping=solver, petsc_options=petsc,
-                   lambda_c=measures.get("lambda_c", getattr(material, "lambda_c", None)), source=d)
+        _element_guard(geometry, limit)
+        return cls(name=name, geometry=geometry, material=material, contraction=contraction,
+                   boundaries=boundaries, degree=degree, stepping=stepping, petsc_options=petsc,
+                   lambda_c=lambda_c, source=d)
 
     @classmethod
     def load(cls, path) -> "Case":
         """From a TOML file (or the JSON a sweep writes for each case)."""
         path = Path(path)
         d = read_document(path, json.loads if path.suffix == ".json" else tomllib.loads, CaseError)
-        return cls.from_dict(d, name=d.get("name", path.stem) if isinstance(d, dict) else path.stem)
+        if not isinstance(d, dict) or not d:
+            raise CaseError(f"{path}: {'empty' if d == {} else 'not a'} case file (a case has sections "
+                            "[geometry], [material] and [loading])")
+        if "name" not in d:
+            validation.file_name(f"name (from the file name {path.name})", path.stem, CaseError)
+        return cls.from_dict(d, name=path.stem)
 
     def hash(self) -> str:
         """A digest of every parameter: a sweep reuses a result only for the same case."""

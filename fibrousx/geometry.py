@@ -49,6 +49,8 @@ class Geometry:
     order: int = validation.param(int, choices=(1, 2), default=1, doc="geometric order of the mesh")
 
     TAGS = {}
+    #: the parameters that set the domain's size
+    EXTENT = ()
     dim = 2
     axisymmetric = True
     #: displacement components prescribed on the cell interface (None: all)
@@ -75,6 +77,10 @@ class Geometry:
         (``resolution`` per axis), near it from the refined entity's measure
         S0 and the grid's volume within d0 = two grid spacings, so a size of
         1e-9 costs nothing to estimate.  Needs neither gmsh nor a mesh."""
+        with np.errstate(over="ignore", invalid="ignore"):  # a domain of 1e300 gives inf, not a warning
+            return self._estimated_elements(resolution)
+
+    def _estimated_elements(self, resolution):
         from scipy.spatial import cKDTree
 
         lo, hi, inside, entity, S0 = self._refinement()
@@ -84,7 +90,7 @@ class Geometry:
         points = points[inside(points)]
         cell = float(np.prod((np.asarray(hi) - np.asarray(lo)) / n))
         d = cKDTree(entity).query(points)[0]
-        d0 = 2 * max((b - a) / n for a, b in zip(lo, hi))
+        d0 = np.float64(2 * max((b - a) / n for a, b in zip(lo, hi)))
         c = _ELEMENT_MEASURE[self.dim]
         far = float(np.sum(cell / (c * self.size(d[d > d0]) ** self.dim)))
         V0 = cell * np.count_nonzero(d <= d0)
@@ -151,6 +157,7 @@ class CellInMatrix(Geometry):
     dim: int = validation.param(int, choices=(2, 3), default=2, doc="2 (axisymmetric) or 3")
     symmetric: bool = validation.param(bool, default=True, doc="model a quarter/octant (False: the full 3D box)")
 
+    EXTENT = ("L",)
     TAGS = {"matrix": 1, "cell": 1, "axis": 2, "sym_z": 3, "outer_r": 4, "outer_z": 5,
             "sym_y": 6, "outer_y": 7, "outer": 8, "axis_top": 9}
 
@@ -319,6 +326,7 @@ class Substrate(Geometry):
     H: float = _length(2.0, "thickness of the gel")
     L: float = _length(10.0, "radius of the gel disc")
 
+    EXTENT = ("L", "H")
     TAGS = {"matrix": 1, "cell": 1, "axis": 2, "bottom": 3, "side": 4, "free_top": 5}
     interface_components = (0,)  # the patch's radial displacement only
     cell_centre = (0.0, 0.0)
@@ -372,6 +380,7 @@ class SubstratePair(Geometry):
 
     dim = 3
     axisymmetric = False
+    EXTENT = ("Lx", "Ly", "H")
     TAGS = {"matrix": 1, "cell": 1, "sym_x": 2, "sym_y": 3, "side_x": 4, "side_y": 5, "bottom": 6, "free_top": 7}
     interface_components = (0, 1)
 
@@ -439,3 +448,39 @@ class SubstratePair(Geometry):
 
 
 GEOMETRIES = {cls.__name__: cls for cls in (CellInMatrix, Substrate, SubstratePair)}
+
+
+BOUNDARY_KINDS = ("fixed", "roller", "free")
+
+#: Normal displacement component of each named plane boundary.
+NORMAL_COMPONENT = {
+    2: {"axis": 0, "axis_top": 0, "sym_z": 1, "outer_r": 0, "outer_z": 1, "side": 0, "bottom": 1, "free_top": 1},
+    3: {"axis": 0, "sym_y": 1, "sym_z": 2, "outer_r": 0, "outer_y": 1, "outer_z": 2,
+        "sym_x": 0, "side_x": 0, "side_y": 1, "bottom": 2, "free_top": 2},
+}
+
+#: Boundaries whose condition is fixed by the model (axis, symmetry planes).
+IMPOSED = {"axis": "roller", "axis_top": "roller", "sym_x": "roller", "sym_y": "roller", "sym_z": "roller"}
+
+
+class BoundaryError(UserError):
+    """A boundary condition that does not apply to the geometry."""
+
+
+def boundary_conditions(geometry, boundaries: dict) -> dict:
+    """All boundary kinds of a model (NOTES 9): the geometry's defaults, then
+    ``boundaries`` (name → "fixed" | "roller" | "free"), checked; the axis and
+    symmetry planes are rollers whatever is asked."""
+    out = {**geometry.default_boundaries(), **(boundaries or {})}
+    names = set(geometry.boundary_names()) - {"cell"}
+    for name, kind in out.items():
+        if name not in names:
+            raise BoundaryError(f"unknown boundary {name!r} for {type(geometry).__name__}; "
+                                f"its boundaries are {', '.join(sorted(names))}")
+        if name in IMPOSED:
+            raise BoundaryError(f"boundary {name!r} is a symmetry axis/plane; its condition is fixed")
+        validation.check("boundary", name, kind, str, choices=BOUNDARY_KINDS, error=BoundaryError)
+        if kind == "roller" and name not in NORMAL_COMPONENT[geometry.dim]:
+            raise BoundaryError(f"boundary {name!r} is curved: a roller is supported on plane boundaries only")
+    out.update({n: IMPOSED[n] for n in names if n in IMPOSED})
+    return out

@@ -12,8 +12,9 @@ contracting by u0 has ε_a = ε_b = u0/R (NOTES 8).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from fibrousx import validation
 from fibrousx.errors import UserError
 
 
@@ -25,30 +26,24 @@ class LoadingError(UserError):
 class Contraction:
     """Contractile strains ε_a (radial/short axes) and ε_b (long axis z)."""
 
-    epsilon_a: float
-    epsilon_b: float
+    epsilon_a: float = validation.param(float, hi=1, hi_open=True, doc="contractile strain across the long axis")
+    epsilon_b: float = validation.param(float, hi=1, hi_open=True, doc="contractile strain along the long axis")
 
     def __post_init__(self):
-        for name in ("epsilon_a", "epsilon_b"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise LoadingError(f"Contraction: {name} = {v!r} is not a number")
-            if v >= 1:
-                raise LoadingError(f"Contraction: {name} = {v:g} means contraction of 100 % or more")
+        validation.validate(self, LoadingError)
 
     @classmethod
     def isotropic(cls, strain):
         """A sphere contracting by u0/R = ``strain`` (Fig. 2)."""
+        validation.check("Contraction:", "strain", strain, hi=1, hi_open=True, error=LoadingError)
         return cls(strain, strain)
 
     @classmethod
     def from_volume(cls, volume_contraction, beta):
         """From c = 1 − V1/V0 and β (Figs. 3–4)."""
-        c = volume_contraction
-        if not 0 <= c < 1:
-            raise LoadingError(f"Contraction: volume contraction {c!r} must be in [0, 1)")
-        if not 0 <= beta <= 1:
-            raise LoadingError(f"Contraction: polarisation beta = {beta!r} must be in [0, 1]")
+        c = validation.check("Contraction:", "volume_contraction", volume_contraction, lo=0, hi=1, hi_open=True,
+                             error=LoadingError)
+        validation.check("Contraction:", "beta", beta, lo=0, hi=1, error=LoadingError)
         one_a = ((1 - c) / (1 - beta * c)) ** (1 / 3)
         return cls(1 - one_a, 1 - one_a * (1 - beta * c))
 

@@ -20,44 +20,9 @@ from petsc4py import PETSc
 
 from fibrousx import meshing
 from fibrousx.forms import hyperelastic_forms
+from fibrousx.geometry import NORMAL_COMPONENT, boundary_conditions
 from fibrousx.solver import NewtonSolver, continuation
 from fibrousx.stress import with_constants
-from fibrousx.errors import UserError
-
-BOUNDARY_KINDS = ("fixed", "roller", "free")
-
-#: Normal displacement component of each named plane boundary.
-NORMAL_COMPONENT = {
-    2: {"axis": 0, "axis_top": 0, "sym_z": 1, "outer_r": 0, "outer_z": 1, "side": 0, "bottom": 1, "free_top": 1},
-    3: {"axis": 0, "sym_y": 1, "sym_z": 2, "outer_r": 0, "outer_y": 1, "outer_z": 2,
-        "sym_x": 0, "side_x": 0, "side_y": 1, "bottom": 2, "free_top": 2},
-}
-
-#: Boundaries whose condition is fixed by the model (axis, symmetry planes).
-IMPOSED = {"axis": "roller", "axis_top": "roller", "sym_x": "roller", "sym_y": "roller", "sym_z": "roller"}
-
-
-class BoundaryError(UserError):
-    """A boundary condition that does not apply to the geometry."""
-
-
-def boundary_conditions(geometry, boundaries: dict) -> dict:
-    """All boundary kinds of a model: defaults, then ``boundaries``, checked."""
-    out = {**geometry.default_boundaries(), **(boundaries or {})}
-    names = set(geometry.boundary_names()) - {"cell"}
-    for name, kind in out.items():
-        if name not in names:
-            raise BoundaryError(f"unknown boundary {name!r} for {type(geometry).__name__}; "
-                                f"its boundaries are {', '.join(sorted(names))}")
-        if name in IMPOSED:
-            raise BoundaryError(f"boundary {name!r} is a symmetry axis/plane; its condition is fixed")
-        if kind not in BOUNDARY_KINDS:
-            raise BoundaryError(f"boundary {name}: kind {kind!r} is not one of {', '.join(BOUNDARY_KINDS)}")
-        if kind == "roller" and name not in NORMAL_COMPONENT[geometry.dim]:
-            raise BoundaryError(f"boundary {name!r} is curved: a roller is supported on plane boundaries only")
-    out.update({n: IMPOSED[n] for n in names if n in IMPOSED})
-    return out
-
 
 class CellProblem:
     """The finite-element model of one case (geometry, material, contraction)."""

@@ -59,11 +59,20 @@ def write_json(path, data: dict):
 
 def read_document(path, parse, error):
     """``parse`` of the text of ``path`` (json.loads, tomllib.loads); a
-    missing or unparsable file raises ``error`` with one sentence."""
+    missing, unreadable (a directory, a symlink loop), non-UTF-8 or
+    unparsable file raises ``error`` with one sentence."""
     path = Path(path)
     try:
-        return parse(path.read_text())
+        text = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
         raise error(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a directory, not a file") from None
+    except OSError as exc:  # a symlink loop, no permission
+        raise error(f"{path}: cannot be read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: is not UTF-8 text (byte {exc.start})") from None
+    try:
+        return parse(text)
     except ValueError as exc:  # JSONDecodeError, TOMLDecodeError
-        raise error(f"{path}: cannot be read ({exc})") from None
+        raise error(f"{path}: cannot be read ({' '.join(str(exc).split())})") from None

@@ -51,7 +51,7 @@ class Check:
     def requirement(self) -> str:
         """What the value must be, as the end of a sentence."""
         if self.choices is not None:
-            return "one of " + ", ".join(_show(c) for c in self.choices)
+            return "one of " + ", ".join(show(c) for c in self.choices)
         noun = {float: "a finite number", int: "an integer", bool: "true or false", str: "a string"}[self.kind]
         if self.kind not in (float, int):
             return noun
@@ -80,7 +80,7 @@ class Check:
     def __call__(self, owner: str, name: str, value, error=UserError):
         """``value`` if it passes, else ``error`` naming owner, key and value."""
         if not self.accepts(value):
-            raise error(f"{owner} {name} = {_show(value)}: must be {self.requirement()}")
+            raise error(f"{owner} {name} = {show(value)}: must be {self.requirement()}")
         return value
 
 
@@ -96,7 +96,7 @@ def _is_kind(value, kind) -> bool:
     return math.isfinite(value)
 
 
-def _show(value) -> str:
+def show(value) -> str:
     """A value as the user wrote it (TOML spelling for booleans and None)."""
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -132,7 +132,7 @@ def validate(obj, error=UserError, names=None, owner=None):
 def table(where: str, value, error=UserError) -> dict:
     """``value`` if it is a table (dict), else ``error`` naming ``where``."""
     if not isinstance(value, dict):
-        raise error(f"{where} = {_show(value)}: must be a table")
+        raise error(f"{where} = {show(value)}: must be a table")
     return value
 
 
@@ -146,7 +146,7 @@ def file_name(where: str, value, error=UserError) -> str:
     space, at most 200 characters.  Unsafe names are refused, not altered
     (two altered names could collide)."""
     if not isinstance(value, str):
-        raise error(f"{where} = {_show(value)}: must be a string")
+        raise error(f"{where} = {show(value)}: must be a string")
     if not value or not _NAME.fullmatch(value) or value[0] in ".- " or value[-1] == " " or len(value) > 200:
         raise error(f"{where} = {value!r}: a name must be 1-200 letters, digits, spaces or _.,=+()- "
                     "(not starting with '.', '-' or a space; no '/'), as it names a folder")
