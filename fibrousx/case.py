@@ -39,6 +39,7 @@ class CaseError(UserError):
 SECTIONS = ("name", "geometry", "material", "loading", "boundaries", "solver", "measures")
 SOLVER_KEYS = ("degree", "initial_increment", "min_increment", "max_increment", "max_elements", "petsc")
 LOADING_FORMS = (("strain",), ("epsilon_a", "epsilon_b"), ("volume_contraction", "beta"))
+MEASURES_KEYS = ("lambda_c",)
 
 #: Default limit on the estimated element count (``[solver] max_elements``):
 #: about 2 GB for the P2 LU (2D) or GAMG (3D) solve of the largest such mesh.
@@ -64,19 +65,32 @@ def _typed(where, table, registry):
     return registry[kind], {k: v for k, v in table.items() if k != "type"}
 
 
+def section_keys(section, table) -> tuple | None:
+    """The keys allowed in ``[section]`` (of a geometry or material of the
+    table's type); None where any name may appear ([boundaries], [solver.petsc])."""
+    registry = {"geometry": GEOMETRIES, "material": MATERIALS}.get(section)
+    if registry is not None:
+        cls = registry.get(table.get("type")) if isinstance(table, dict) else None
+        fields = [f.name for f in dataclasses.fields(cls)] if cls else []
+        return ("type", *fields, *(("R", "alpha") if cls is GEOMETRIES["CellInMatrix"] else ()))
+    return {"loading": tuple(dict.fromkeys(k for form in LOADING_FORMS for k in form)), "solver": SOLVER_KEYS,
+            "measures": MEASURES_KEYS}.get(section)
+
+
 def _geometry(table):
     cls, kw = _typed("geometry", table, GEOMETRIES)
-    allowed = [f.name for f in dataclasses.fields(cls)]
+    allowed = section_keys("geometry", table)[1:]
     if cls.__name__ == "CellInMatrix" and ("alpha" in kw or "R" in kw):
-        _unknown("geometry", kw, [k for k in allowed if k not in ("a", "b")] + ["R", "alpha"])
+        _unknown("geometry", kw, [k for k in allowed if k not in ("a", "b")])
         return cls.spheroid(**kw)
-    _unknown("geometry", kw, allowed)
+    _unknown("geometry", kw, [k for k in allowed if k not in ("R", "alpha")] if cls.__name__ == "CellInMatrix"
+             else allowed)
     return cls(**kw)
 
 
 def _material(table):
     cls, kw = _typed("material", table, MATERIALS)
-    _unknown("material", kw, [f.name for f in dataclasses.fields(cls)])
+    _unknown("material", kw, section_keys("material", table)[1:])
     return cls(**kw)
 
 
@@ -171,7 +185,7 @@ class Case:
                                  error=CaseError)
         stepping = _stepping(solver)
         measures = _table(d, "measures", {})
-        _unknown("measures", measures, ("lambda_c",))
+        _unknown("measures", measures, MEASURES_KEYS)
         lambda_c = measures.get("lambda_c", getattr(material, "lambda_c", None))
         if "lambda_c" in measures:
             validation.check("[measures]", "lambda_c", lambda_c, lo=1, error=CaseError)

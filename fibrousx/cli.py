@@ -4,37 +4,69 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
+from fibrousx import validation
+from fibrousx.errors import EXIT_USER, UserError
+
 REPRODUCIBLE = ("fig1", "networks", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
+
+
+def _number(kind=float, lo=-math.inf, hi=math.inf, lo_open=False):
+    """An argparse type: a finite number (or integer) in a range, checked by
+    :func:`fibrousx.validation.check` (argparse names the option)."""
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
+        if not validation.Check(kind, lo, hi, lo_open).accepts(value):
+            raise argparse.ArgumentTypeError(f"{text}: must be {validation.Check(kind, lo, hi, lo_open).requirement()}")
+        return value
+    return parse
+
+
+POSITIVE = _number(lo=0, lo_open=True)
+COUNT = _number(int, lo=1)
 
 
 def _parse_assignments(items, what):
     out = {}
     for item in items or []:
         key, sep, value = item.partition("=")
+        key = key.strip()
         if not sep:
-            raise SystemExit(f"fibrousx: {what} {item!r} is not of the form NAME=VALUE")
+            raise UserError(f"{what} {item!r} is not of the form NAME=VALUE")
+        if key in out:
+            raise UserError(f"{what} {key} is given twice")
         try:
-            out[key.strip()] = float(value)
+            out[key] = float(value)
         except ValueError:
-            raise SystemExit(f"fibrousx: {what} {key}: {value!r} is not a number") from None
+            raise UserError(f"{what} {key}: {value!r} is not a number") from None
     return out
 
 
 def _material(args):
+    """The material of ``--preset`` or ``--material``, with the ``--set``
+    parameters (over the preset's, which are FibrousWang's)."""
+    import dataclasses
+
     from fibrousx import materials
 
-    if args.preset:
-        return getattr(materials.FibrousWang, args.preset)()
-    cls = materials.MATERIALS.get(args.material)
+    if args.preset and args.material not in (None, "FibrousWang"):
+        raise UserError(f"--preset {args.preset} is a FibrousWang parameter set; drop --material {args.material}")
+    name = "FibrousWang" if args.preset else args.material or "FibrousWang"
+    cls = materials.MATERIALS.get(name)
     if cls is None:
-        raise SystemExit(f"fibrousx: unknown material {args.material!r}; choose one of {', '.join(materials.MATERIALS)}")
-    try:
-        return cls(**_parse_assignments(args.set, "--set"))
-    except (TypeError, ValueError) as exc:
-        raise SystemExit(f"fibrousx: {exc}") from None
+        raise UserError(f"--material {name!r}: unknown; choose one of {', '.join(materials.MATERIALS)}")
+    given = _parse_assignments(args.set, "--set")
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in given:
+        if key not in names:
+            raise UserError(f"--set {key}: {name} has no parameter {key}; its parameters: {', '.join(names)}")
+    return cls(**{**(materials.PRESETS[args.preset] if args.preset else {}), **given})
 
 
 def cmd_curve(args):
@@ -43,9 +75,15 @@ def cmd_curve(args):
     from fibrousx import curves, plotting
     from fibrousx.fit import write_csv
 
+    out = validation.output_path("--out", args.out)
     mat = _material(args)
-    c = curves.curve(mat, args.mode, np.linspace(0, args.max_strain, args.points))
-    out = Path(args.out)
+    if args.max_strain == 0 or (args.mode == "uniaxial" and args.max_strain <= -1):
+        raise UserError(f"--max-strain {args.max_strain:g}: must be non-zero"
+                        + (" and > -1 (a positive stretch)" if args.mode == "uniaxial" else ""))
+    try:
+        c = curves.curve(mat, args.mode, np.linspace(0, args.max_strain, args.points))
+    except curves.NewtonFailure as exc:
+        raise UserError(f"--max-strain {args.max_strain:g} is beyond what this material can take: {exc}") from None
     out.mkdir(parents=True, exist_ok=True)
     stem = f"{type(mat).__name__}_{args.mode}"
     write_csv(out / f"{stem}.csv", c.strain, c.stress(args.measure),
@@ -58,15 +96,20 @@ def cmd_curve(args):
 def cmd_fit(args):
     from fibrousx import fit
 
-    try:
-        data = [fit.read_csv(p, "uniaxial", args.measure) for p in args.uniaxial or []]
-        data += [fit.read_csv(p, "shear", args.measure) for p in args.shear or []]
-        if not data:
-            raise SystemExit("fibrousx fit: give data with --uniaxial FILE and/or --shear FILE")
-        result = fit.fit(data, free=tuple(args.free.split(",")), fixed=_parse_assignments(args.fix, "--fix"),
-                         initial=_parse_assignments(args.initial, "--initial"))
-    except (fit.DataError, ValueError, TypeError) as exc:
-        raise SystemExit(f"fibrousx fit: {exc}") from None
+    if args.json:
+        validation.output_path("--json", args.json, folder=False)
+    data = [fit.read_csv(p, "uniaxial", args.measure) for p in args.uniaxial or []]
+    data += [fit.read_csv(p, "shear", args.measure) for p in args.shear or []]
+    if not data:
+        raise UserError("fibrousx fit: give data with --uniaxial FILE and/or --shear FILE")
+    fixed = _parse_assignments(args.fix, "--fix")
+    if args.free is None:  # the default free parameters, less the ones fixed
+        free = tuple(k for k in fit.DEFAULT_FREE if k not in fixed)
+    else:
+        free = tuple(k.strip() for k in args.free.split(","))
+        if not all(free):
+            raise UserError(f"--free {args.free!r}: give comma-separated parameter names, e.g. lambda_c,chi,m")
+    result = fit.fit(data, free=free, fixed=fixed, initial=_parse_assignments(args.initial, "--initial"))
     print(result.summary())
     if args.json:
         from fibrousx.results import write_json
@@ -138,50 +181,50 @@ def _network_section(args):
 def cmd_network(args):
     from mpi4py import MPI
 
-    from fibrousx.network import graph, io
+    from fibrousx.network import graph, io, loading
     from fibrousx.network.sizing import Concentration, NetworkError
     from fibrousx.solver import ConvergenceError
 
     if MPI.COMM_WORLD.size > 1:
-        raise SystemExit("fibrousx network: networks are solved on one process; run it without mpirun")
+        raise UserError("fibrousx network: networks are solved on one process; run it without mpirun")
     if args.action != "generate" and not args.network:
-        raise SystemExit(f"fibrousx network {args.action}: give the NETWORK.json to {args.action}")
-    for name in ("thickness", "element_size"):
-        value = getattr(args, name)
-        if value is not None and not value > 0:
-            raise SystemExit(f"fibrousx network: --{name.replace('_', '-')} must be positive, got {value}")
-
-    out = Path(args.out)
-    try:
-        if args.action == "generate":
-            rho_c = 3.0 if args.concentration is None else args.concentration
-            conc = Concentration(rho_c=rho_c, r=args.radius) if args.fibres is None else None
-            net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
-                                       seed=args.seed)
-            out.mkdir(parents=True, exist_ok=True)
-            io.save(net, out / "network.json")
-            from fibrousx import plotting
-
-            plotting.network(out / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
-                             window=(net.width, net.height))
-            print(json.dumps(net.info, indent=1))
-            if conc is not None:
-                print(f"mesh size {conc.mesh_size:.3g} µm, layer thickness {conc.thickness:.3g} µm")
-            print(f"wrote {out / 'network.json'} and {out / 'network.png'}")
-            return
-        net = io.load(args.network)
-        if args.thickness:
-            thickness = args.thickness
-        elif args.concentration is not None:
-            thickness = Concentration(rho_c=args.concentration, r=args.radius).thickness
-        elif "thickness" in net.info:
-            thickness = net.info["thickness"]
-        else:
-            raise NetworkError(f"{args.network} has no concentration: give --thickness (µm) or --concentration")
+        raise UserError(f"fibrousx network {args.action}: give the NETWORK.json to {args.action}")
+    out = validation.output_path("--out", args.out)
+    if args.action == "generate":
+        if args.fibres is not None and args.concentration is not None:
+            raise UserError("fibrousx network generate: give --fibres or --concentration, not both")
+        rho_c = 3.0 if args.concentration is None else args.concentration
+        conc = Concentration(rho_c=rho_c, r=args.radius) if args.fibres is None else None
+        net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
+                                   seed=args.seed)
         out.mkdir(parents=True, exist_ok=True)
-        modes = ("uniaxial", "shear") if args.action == "fit" else (args.test,)
-        curves = {mode: _network_test(net, mode, args, thickness, out) for mode in modes}
-    except (NetworkError, ConvergenceError, ValueError) as exc:
+        io.save(net, out / "network.json")
+        from fibrousx import plotting
+
+        plotting.network(out / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
+                         window=(net.width, net.height))
+        print(json.dumps(net.info, indent=1))
+        if conc is not None:
+            print(f"mesh size {conc.mesh_size:.3g} µm, layer thickness {conc.thickness:.3g} µm")
+        print(f"wrote {out / 'network.json'} and {out / 'network.png'}")
+        return
+    net = io.load(args.network)
+    if args.thickness:
+        thickness = args.thickness
+    elif args.concentration is not None:
+        thickness = Concentration(rho_c=args.concentration, r=args.radius).thickness
+    elif "thickness" in net.info:
+        thickness = net.info["thickness"]
+    else:
+        raise NetworkError(f"{args.network} has no concentration: give --thickness (µm) or --concentration")
+    section = _network_section(args)
+    modes = ("uniaxial", "shear") if args.action == "fit" else (args.test,)
+    tests = {mode: loading.TESTS[mode](strain=args.strain, thickness=thickness, clamped=args.clamped)
+             for mode in modes}
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        curves = {mode: _network_test(net, section, test, args, out) for mode, test in tests.items()}
+    except ConvergenceError as exc:
         raise SystemExit(f"fibrousx network {args.action}: {exc}") from None
     if args.action == "fit":
         from fibrousx.network.experiment import fit_continuum
@@ -195,16 +238,16 @@ def cmd_network(args):
         print(f"wrote {out / 'fit.json'}")
 
 
-def _network_test(net, mode, args, thickness, out):
+def _network_test(net, section, test, args, out):
     """One window test: the curve (CSV), results and parameters (JSON),
     ParaView fields (VTX) and the deformed network (PNG)."""
     from fibrousx import plotting
     from fibrousx.fit import write_csv
-    from fibrousx.network import experiment, loading, measures
+    from fibrousx.network import experiment, measures
     from fibrousx.results import write_json
 
-    test = loading.TESTS[mode](strain=args.strain, thickness=thickness, clamped=args.clamped)
-    model, res = experiment.load_test(net, _network_section(args), test, element_size=args.element_size,
+    mode = test.mode
+    model, res = experiment.load_test(net, section, test, element_size=args.element_size,
                                       log=None if args.quiet else print)
     write_csv(out / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
     experiment.write_fields(model, out, mode)
@@ -228,8 +271,15 @@ def cmd_report(args):
         raise SystemExit(f"fibrousx report: {exc}") from None
 
 
+class _Parser(argparse.ArgumentParser):
+    """Bad arguments in one line (``fibrousx curve: error: …``), exit 2."""
+
+    def error(self, message):
+        self.exit(EXIT_USER, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser():
-    p = argparse.ArgumentParser(prog="fibrousx", description=__doc__,
+    p = _Parser(prog="fibrousx", description=__doc__,
                                 epilog="PETSc options pass through with the prefix fibrousx_, "
                                        "e.g. -fibrousx_ksp_type gmres -fibrousx_pc_type gamg")
     p.add_argument("--version", action="version", version=__import__("fibrousx").__version__)
@@ -237,12 +287,12 @@ def build_parser():
 
     c = sub.add_parser("curve", help="material-point stress-strain curve (CSV and PNG)")
     c.add_argument("--preset", choices=("fig1c", "fig1d"), help="a parameter set of the paper")
-    c.add_argument("--material", default="FibrousWang", help="material class (default FibrousWang)")
+    c.add_argument("--material", help="material class (default FibrousWang)")
     c.add_argument("--set", action="append", metavar="NAME=VALUE", help="a material parameter, e.g. chi=50")
     c.add_argument("--mode", choices=("uniaxial", "shear"), default="uniaxial")
     c.add_argument("--measure", choices=("nominal", "cauchy"), default="nominal")
-    c.add_argument("--max-strain", type=float, default=0.3)
-    c.add_argument("--points", type=int, default=61)
+    c.add_argument("--max-strain", type=_number(), default=0.3, help="largest strain (uniaxial: > -1)")
+    c.add_argument("--points", type=_number(int, lo=2, hi=100_000), default=61)
     c.add_argument("--out", default="output/curve")
     c.set_defaults(func=cmd_curve)
 
@@ -250,7 +300,7 @@ def build_parser():
     f.add_argument("--uniaxial", action="append", metavar="CSV", help="uniaxial data (columns strain, stress)")
     f.add_argument("--shear", action="append", metavar="CSV", help="simple-shear data (columns strain, stress)")
     f.add_argument("--measure", choices=("nominal", "cauchy"), default="nominal")
-    f.add_argument("--free", default="lambda_c,chi,m", help="comma-separated parameters to fit")
+    f.add_argument("--free", help="comma-separated parameters to fit (default lambda_c,chi,m less those fixed)")
     f.add_argument("--fix", action="append", metavar="NAME=VALUE", help="a fixed parameter, e.g. E_b=2")
     f.add_argument("--initial", action="append", metavar="NAME=VALUE", help="a starting value")
     f.add_argument("--json", help="write the fit to this JSON file")
@@ -265,8 +315,8 @@ def build_parser():
     w = sub.add_parser("sweep", help="run every case of a study (grid or list), resumable; writes table.csv")
     w.add_argument("study", help="STUDY.toml")
     w.add_argument("--out", help="output folder (default output/<study name>)")
-    w.add_argument("--workers", type=int, help="concurrent cases on this machine (default 2)")
-    w.add_argument("--ranks-per-case", type=int, help="under mpirun: ranks of each case's sub-communicator")
+    w.add_argument("--workers", type=COUNT, help="concurrent cases on this machine (default 2)")
+    w.add_argument("--ranks-per-case", type=COUNT, help="under mpirun: ranks of each case's sub-communicator")
     w.add_argument("--fields", action="store_true", help="also write each case's ParaView files")
     w.add_argument("--quick", action="store_true", help="apply the study's [quick] overrides")
     w.set_defaults(func=cmd_sweep)
@@ -275,20 +325,20 @@ def build_parser():
     n.add_argument("action", choices=("generate", "load", "fit"),
                    help="generate a random network; load it in one test; fit FibrousWang to uniaxial + shear")
     n.add_argument("network", nargs="?", help="NETWORK.json (load, fit)")
-    n.add_argument("--concentration", type=float,
+    n.add_argument("--concentration", type=POSITIVE,
                    help="collagen mg/ml (generate: default 3; load, fit: the network file's, for the layer thickness)")
-    n.add_argument("--fibres", type=int, help="number of fibres instead of a concentration")
-    n.add_argument("--window", type=float, default=150.0, help="window size, µm (default 150)")
-    n.add_argument("--fibre-length", type=float, default=150.0, help="µm (default 150)")
-    n.add_argument("--radius", type=float, default=0.25, help="fibre radius, µm (default 0.25)")
-    n.add_argument("--seed", type=int, default=0)
-    n.add_argument("--E", type=float, default=300.0, help="fibre Young's modulus, kPa (default 300)")
-    n.add_argument("--nu", type=float, default=0.3, help="fibre Poisson's ratio (default 0.3)")
+    n.add_argument("--fibres", type=COUNT, help="number of fibres instead of a concentration")
+    n.add_argument("--window", type=POSITIVE, default=150.0, help="window size, µm (default 150)")
+    n.add_argument("--fibre-length", type=POSITIVE, default=150.0, help="µm (default 150)")
+    n.add_argument("--radius", type=POSITIVE, default=0.25, help="fibre radius, µm (default 0.25)")
+    n.add_argument("--seed", type=_number(int, lo=0), default=0)
+    n.add_argument("--E", type=POSITIVE, default=300.0, help="fibre Young's modulus, kPa (default 300)")
+    n.add_argument("--nu", type=_number(), default=0.3, help="fibre Poisson's ratio (default 0.3)")
     n.add_argument("--test", choices=("shear", "uniaxial"), default="shear")
-    n.add_argument("--strain", type=float, default=0.5, help="largest strain (default 0.5)")
+    n.add_argument("--strain", type=_number(), default=0.5, help="largest strain, in (0, 2] (default 0.5)")
     n.add_argument("--clamped", action="store_true", help="clamp the fibre ends' rotations at the grips")
-    n.add_argument("--thickness", type=float, help="layer thickness, µm (default from the concentration)")
-    n.add_argument("--element-size", type=float, help="µm (default a third of the median segment)")
+    n.add_argument("--thickness", type=POSITIVE, help="layer thickness, µm (default from the concentration)")
+    n.add_argument("--element-size", type=POSITIVE, help="µm (default a third of the median segment)")
     n.add_argument("--quiet", action="store_true")
     n.add_argument("--out", default="output/network")
     n.set_defaults(func=cmd_network)
@@ -309,7 +359,11 @@ def main(argv=None):
     from fibrousx.solver import take_petsc_options
 
     args = build_parser().parse_args(take_petsc_options(sys.argv[1:] if argv is None else list(argv)))
-    args.func(args)
+    try:
+        args.func(args)
+    except UserError as exc:  # bad input: one sentence, exit 2
+        print(f"fibrousx: error: {exc}", file=sys.stderr)
+        raise SystemExit(EXIT_USER) from None
     return 0
 
 

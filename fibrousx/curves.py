@@ -13,8 +13,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from fibrousx import pointwise
+from fibrousx.errors import UserError
 
 MODES = ("uniaxial", "shear")
+
+
+class CurveError(UserError):
+    """A test mode or strain the material-point tests cannot take."""
+
+
+def _strains(strain, lowest=-np.inf) -> np.ndarray:
+    """Finite strains above ``lowest``, as a 1D array."""
+    strain = np.atleast_1d(np.asarray(strain, dtype=float))
+    if not np.all(np.isfinite(strain)):
+        raise CurveError(f"strain = {strain[~np.isfinite(strain)][0]}: must be a finite number")
+    if np.any(strain <= lowest):
+        raise CurveError(f"uniaxial strain = {strain.min():g}: must be > {lowest:g} (a positive stretch)")
+    return strain
 
 
 @dataclass(frozen=True)
@@ -30,7 +45,7 @@ class Curve:
 
     def stress(self, measure: str) -> np.ndarray:
         if measure not in ("cauchy", "nominal"):
-            raise ValueError(f"stress measure must be 'cauchy' or 'nominal', got {measure!r}")
+            raise CurveError(f"stress measure must be 'cauchy' or 'nominal', got {measure!r}")
         return getattr(self, measure)
 
 
@@ -40,10 +55,8 @@ class NewtonFailure(RuntimeError):
 
 def uniaxial(material, strain, rtol=1e-12, max_iter=50) -> Curve:
     """Uniaxial tension (or compression) with traction-free lateral faces."""
-    strain = np.atleast_1d(np.asarray(strain, dtype=float))
+    strain = _strains(strain, lowest=-1.0)
     lam = 1 + strain
-    if np.any(lam <= 0):
-        raise ValueError("uniaxial strain must be > -1")
     t = np.ones((len(lam), 2))
     F = np.zeros((len(lam), 3, 3))
     F[:, 0, 0] = lam
@@ -74,7 +87,7 @@ def uniaxial(material, strain, rtol=1e-12, max_iter=50) -> Curve:
 
 def simple_shear(material, gamma) -> Curve:
     """Simple shear F = I + γ e1⊗e2 (isochoric, no lateral freedom)."""
-    gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
+    gamma = _strains(gamma)
     F = np.tile(np.eye(3), (len(gamma), 1, 1))
     F[:, 0, 1] = gamma
     sigma = pointwise.cauchy_stress(material, F)
@@ -88,4 +101,4 @@ def curve(material, mode: str, strain) -> Curve:
         return uniaxial(material, strain)
     if mode == "shear":
         return simple_shear(material, strain)
-    raise ValueError(f"unknown test mode {mode!r}; choose one of {', '.join(MODES)}")
+    raise CurveError(f"unknown test mode {mode!r}; choose one of {', '.join(MODES)}")

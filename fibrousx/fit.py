@@ -9,15 +9,17 @@ s² (JᵀJ)⁻¹, s² = SSR / (N − p), at the optimum.
 from __future__ import annotations
 
 import csv
-import math
+import dataclasses
+import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from fibrousx import curves
-from fibrousx.materials import FibrousWang
+from fibrousx import curves, validation
 from fibrousx.errors import UserError
+from fibrousx.materials import FibrousWang
+from fibrousx.results import read_document
 
 #: Bounds of the parameters a fit may free.
 BOUNDS = {
@@ -27,6 +29,10 @@ BOUNDS = {
     "E_b": (1e-12, np.inf),
     "nu": (-0.99, 0.499),
 }
+
+
+#: What ``fibrousx fit`` frees unless told otherwise.
+DEFAULT_FREE = ("lambda_c", "chi", "m")
 
 
 class DataError(UserError):
@@ -44,19 +50,24 @@ class Dataset:
     source: str = ""
 
     def __post_init__(self):
-        if self.mode not in curves.MODES:
-            raise DataError(f"unknown test mode {self.mode!r}; choose one of {', '.join(curves.MODES)}")
-        if self.measure not in ("nominal", "cauchy"):
-            raise DataError(f"stress measure must be 'nominal' or 'cauchy', got {self.measure!r}")
+        where = f"{self.source}:" if self.source else "Dataset:"
+        validation.check(where, "mode", self.mode, str, choices=curves.MODES, error=DataError)
+        validation.check(where, "measure", self.measure, str, choices=("nominal", "cauchy"), error=DataError)
+        for name in ("strain", "stress"):
+            values = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
+            if values.ndim != 1 or not np.all(np.isfinite(values)):
+                raise DataError(f"{where} {name}: must be a list of finite numbers")
+            object.__setattr__(self, name, values)
+        if self.stress.shape != self.strain.shape:
+            raise DataError(f"{where} {len(self.stress)} stress values for {len(self.strain)} strains")
+        if self.mode == "uniaxial" and np.any(self.strain <= -1):
+            raise DataError(f"{where} uniaxial strain {self.strain.min():g}: must be > -1 (a positive stretch)")
 
 
 def read_csv(path, mode, measure="nominal", strain_column="strain", stress_column="stress") -> Dataset:
     """Read a CSV with a header naming ``strain`` and ``stress`` columns."""
     path = Path(path)
-    if not path.is_file():
-        raise DataError(f"{path}: no such file")
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
+    rows = read_document(path, lambda text: list(csv.reader(io.StringIO(text, newline=""))), DataError)
     rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
     if not rows:
         raise DataError(f"{path}: empty file")
@@ -71,10 +82,12 @@ def read_csv(path, mode, measure="nominal", strain_column="strain", stress_colum
             a, b = float(row[i]), float(row[j])
         except (ValueError, IndexError):
             raise DataError(f"{path}, row {lineno}: non-numeric or missing value in {row!r}") from None
-        if not (math.isfinite(a) and math.isfinite(b)):
+        if not (np.isfinite(a) and np.isfinite(b)):
             raise DataError(f"{path}, row {lineno}: non-finite value in {row!r}")
         strain.append(a)
         stress.append(b)
+    if not strain:
+        raise DataError(f"{path}: no data rows below the header")
     return Dataset(mode, np.array(strain), np.array(stress), measure, str(path))
 
 
@@ -123,7 +136,32 @@ def _covariance(J, s2):
     return cov
 
 
-def fit(datasets, free=("lambda_c", "chi", "m"), fixed=None, initial=None, max_nfev=None) -> FitResult:
+def _check_parameters(free, fixed, initial):
+    """Free, fixed and initial parameters name FibrousWang parameters, each
+    once: a free one within its bounds, never also fixed."""
+    names = [f.name for f in dataclasses.fields(FibrousWang)]
+    for name in free:
+        if name not in BOUNDS:
+            raise DataError(f"cannot fit {name!r}; free parameters are chosen from {', '.join(BOUNDS)}")
+        if free.count(name) > 1:
+            raise DataError(f"free parameter {name!r} is given twice")
+        if name in fixed:
+            raise DataError(f"{name} is both free and fixed ({name} = {fixed[name]!r}); fix it or free it")
+    for name, value in fixed.items():
+        if name not in names:
+            raise DataError(f"fixed {name!r}: FibrousWang has no such parameter; its parameters: {', '.join(names)}")
+    for name, value in initial.items():
+        if name not in free:
+            raise DataError(f"initial {name} = {value!r}: {name} is not a free parameter (free: {', '.join(free)})")
+        lo, hi = BOUNDS[name]
+        validation.check("initial", name, value, lo=lo, hi=hi, lo_open=True, hi_open=True, error=DataError)
+    missing = [k for k in ("E_b", "nu") if k not in free and k not in fixed]
+    if missing:
+        raise DataError(f"give fixed values for {', '.join(missing)} or free them")
+    FibrousWang(**{"lambda_c": 1.05, "chi": 1.0, "m": 1.0, "E_b": 1.0, "nu": 0.3, **fixed})  # fixed values valid
+
+
+def fit(datasets, free=DEFAULT_FREE, fixed=None, initial=None, max_nfev=None) -> FitResult:
     """Fit FibrousWang parameters ``free`` to ``datasets``.
 
     ``fixed`` holds the other parameters (E_b and nu at least, unless freed);
@@ -132,14 +170,9 @@ def fit(datasets, free=("lambda_c", "chi", "m"), fixed=None, initial=None, max_n
     from scipy.optimize import least_squares
 
     datasets = list(datasets)
-    fixed = dict(fixed or {})
-    start = {"lambda_c": 1.05, "chi": 1.0, "m": 1.0, "E_b": 1.0, "nu": 0.3, **fixed, **(initial or {})}
-    for name in free:
-        if name not in BOUNDS:
-            raise ValueError(f"cannot fit {name!r}; free parameters are chosen from {', '.join(BOUNDS)}")
-    missing = [k for k in ("E_b", "nu") if k not in free and k not in fixed]
-    if missing:
-        raise ValueError(f"give fixed values for {', '.join(missing)} or free them")
+    free, fixed, initial = tuple(free), dict(fixed or {}), dict(initial or {})
+    _check_parameters(free, fixed, initial)
+    start = {"lambda_c": 1.05, "chi": 1.0, "m": 1.0, "E_b": 1.0, "nu": 0.3, **fixed, **initial}
     n_points = sum(len(d.strain) for d in datasets)
     if n_points <= len(free):
         raise DataError(f"{n_points} data points cannot determine {len(free)} parameters; need more than {len(free)}")

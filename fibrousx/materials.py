@@ -172,12 +172,12 @@ class FibrousWang(NeoHookean):
     def fig1c(cls):
         """Fit to collagen I in uniaxial tension (Fig. 1c; kPa).  The caption's
         "E_b = 8.5" is a misprint for χ = 8.5 (NOTES 3)."""
-        return cls(E_b=2.0, nu=0.3, chi=8.5, lambda_c=1.1, m=10.0)
+        return cls(**PRESETS["fig1c"])
 
     @classmethod
     def fig1d(cls):
         """Fit to the discrete fibre networks, uniaxial and shear (Fig. 1d; kPa)."""
-        return cls(E_b=10.0, nu=0.49, chi=0.17, lambda_c=1.05, m=1.4)
+        return cls(**PRESETS["fig1d"])
 
     @classmethod
     def from_febio(cls, *, mu, k, Ef, lam_c, lam_t, n=5.0, m=1.0):
@@ -260,5 +260,9 @@ class LinearElastic(Material):
         lmbda = self.E_b * self.nu / ((1 + self.nu) * (1 - 2 * self.nu))
         return lmbda / 2 * ufl.tr(eps) ** 2 + mu * ufl.inner(eps, eps)
 
+
+#: The paper's FibrousWang parameter sets, as given (kPa): Fig. 1c and Fig. 1d.
+PRESETS = {"fig1c": dict(E_b=2.0, nu=0.3, chi=8.5, lambda_c=1.1, m=10.0),
+           "fig1d": dict(E_b=10.0, nu=0.49, chi=0.17, lambda_c=1.05, m=1.4)}
 
 MATERIALS = {cls.__name__: cls for cls in (NeoHookean, FibrousWang, PrincipalExponential, IsochoricExponential, LinearElastic)}

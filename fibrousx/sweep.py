@@ -34,8 +34,13 @@ import time
 import tomllib
 from pathlib import Path
 
-from fibrousx.case import Case, CaseError
+from fibrousx import validation
+from fibrousx.case import SECTIONS, Case, CaseError, section_keys
 from fibrousx.results import atomic_write_text, read_document, write_json
+
+
+STUDY_KEYS = ("name", "base", "grid", "cases", "sweep", "quick")
+SWEEP_KEYS = ("workers", "ranks_per_case")
 
 
 def _set(d, dotted, value):
@@ -50,23 +55,81 @@ def _label(overrides):
                     for k, v in overrides.items()) or "base"
 
 
+def _override_key(where, key, base):
+    """Check that a dotted key names a key of the case: ``section.key``, or
+    ``solver.petsc.option``."""
+    parts = key.split(".")
+    section = parts[0]
+    nested = len(parts) == 3 and parts[:2] == ["solver", "petsc"]
+    if len(parts) != 2 and not nested or section not in SECTIONS or section == "name" or not all(parts):
+        raise CaseError(f"{where} {key!r}: a key is section.key (or solver.petsc.option), "
+                        f"the section one of {', '.join(SECTIONS[1:])}")
+    allowed = section_keys(section, base.get(section, {}))
+    if not nested and allowed is not None and parts[1] not in allowed:
+        raise CaseError(f"{where} {key!r} names nothing: [{section}] has {', '.join(allowed)}")
+
+
+def _grid_and_cases(study) -> tuple[list[dict], list[dict]]:
+    """A study's grid points and [[cases]] entries, checked: the grid is a
+    table of dotted keys with non-empty lists of values, the cases a
+    non-empty list of tables with a file-safe name, every key naming a key
+    of the base case."""
+    base = study["base"]
+    points = [{}]
+    if "grid" in study:
+        grid = validation.table("[grid]", study["grid"], CaseError)
+        if not grid:
+            raise CaseError("[grid] is empty: give dotted keys with lists of values, e.g. \"loading.beta\" = [0, 1]")
+        for key, values in grid.items():
+            _override_key("[grid]", key, base)
+            if not isinstance(values, list) or not values:
+                raise CaseError(f"[grid] {key!r} = {validation.show(values)}: must be a non-empty list of values")
+        points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
+    entries = [{}]
+    if "cases" in study:
+        entries = study["cases"]
+        if not isinstance(entries, list) or not entries:
+            raise CaseError(f"[[cases]] = {validation.show(entries)}: must be a non-empty list of tables")
+        for i, entry in enumerate(entries, start=1):
+            validation.table(f"[[cases]] entry {i}", entry, CaseError)
+            if "name" in entry:
+                validation.file_name(f"[[cases]] entry {i} name", entry["name"], CaseError)
+            for key in entry:
+                if key != "name":
+                    _override_key(f"[[cases]] entry {i}", key, base)
+    return points, entries
+
+
+def _check_study(study):
+    """The study's own tables: known keys, a file-safe name, [base], [sweep], [quick]."""
+    validation.table("a study", study, CaseError)
+    unknown = set(study) - set(STUDY_KEYS)
+    if unknown:
+        raise CaseError(f"study: unknown key(s) {', '.join(sorted(unknown))}; allowed: {', '.join(STUDY_KEYS)}")
+    validation.file_name("study name", study.get("name"), CaseError)
+    if "base" not in study:
+        raise CaseError("study: missing [base] case")
+    validation.table("[base]", study["base"], CaseError)
+    if "grid" not in study and "cases" not in study:
+        raise CaseError("study: give a [grid], [[cases]] or both")
+    settings = validation.table("[sweep]", study.get("sweep", {}), CaseError)
+    for key, value in settings.items():
+        if key not in SWEEP_KEYS:
+            raise CaseError(f"[sweep] {key!r}: unknown key; allowed: {', '.join(SWEEP_KEYS)}")
+        validation.check("[sweep]", key, value, int, lo=1, error=CaseError)
+    for key in validation.table("[quick]", study.get("quick", {}), CaseError):
+        if key not in ("grid", "cases"):
+            _override_key("[quick]", key, study["base"])
+
+
 def expand(study: dict) -> list[tuple[str, dict, dict]]:
     """(case name, overrides, case dict) for every case of a study: each
     entry of ``cases`` (or the base alone) combined with every point of
-    ``grid`` (or none)."""
-    unknown = set(study) - {"name", "base", "grid", "cases", "sweep", "quick"}
-    if unknown:
-        raise CaseError(f"study: unknown key(s) {', '.join(sorted(unknown))}; "
-                        "allowed: name, base, grid, cases, sweep, quick")
-    if "base" not in study:
-        raise CaseError("study: missing [base] case")
-    if "grid" not in study and "cases" not in study:
-        raise CaseError("study: give a [grid], [[cases]] or both")
-    grid = study.get("grid", {})
-    keys = list(grid)
-    points = [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))] or [{}]
+    ``grid`` (or none).  Every case is validated before anything runs."""
+    _check_study(study)
+    points, entries = _grid_and_cases(study)
     out = []
-    for entry in study.get("cases", [{}]):
+    for entry in entries:
         entry = dict(entry)
         prefix = entry.pop("name", None)
         for point in points:
@@ -76,17 +139,19 @@ def expand(study: dict) -> list[tuple[str, dict, dict]]:
                 _set(d, k, v)
             name = "_".join(x for x in (prefix, _label(point) if point else None) if x) or _label(overrides)
             d["name"] = name
-            Case.from_dict(d)  # validate every case before anything runs
+            Case.from_dict(d)
             out.append((name, overrides, d))
     names = [n for n, _, _ in out]
     if len(set(names)) != len(names):
-        raise CaseError("study: two cases have the same name; give each entry of [[cases]] a name")
+        raise CaseError("study: two cases have the same name; give each entry of [[cases]] a name "
+                        "and each grid key distinct values")
     return out
 
 
 def apply_quick(study: dict) -> dict:
     """The study with its ``[quick]`` overrides: dotted base keys, and a
     replacement ``grid`` or ``cases``."""
+    _check_study(study)
     quick = dict(study.get("quick", {}))
     study = copy.deepcopy({k: v for k, v in study.items() if k != "quick"})
     for key in ("grid", "cases"):

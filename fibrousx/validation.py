@@ -22,6 +22,7 @@ import math
 import numbers
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from fibrousx.errors import UserError
 
@@ -151,3 +152,18 @@ def file_name(where: str, value, error=UserError) -> str:
         raise error(f"{where} = {value!r}: a name must be 1-200 letters, digits, spaces or _.,=+()- "
                     "(not starting with '.', '-' or a space; no '/'), as it names a folder")
     return value
+
+
+def output_path(where: str, path, folder=True, error=UserError) -> Path:
+    """``path`` if a folder (``folder``) or file can be written there: it is
+    not an existing file (folder) or directory (file), and no part of the
+    path on the way to it is a file."""
+    path = Path(path)
+    if path.is_dir() != folder and path.exists():
+        raise error(f"{where} {path}: is {'a file' if folder else 'a directory'}; give a {'folder' if folder else 'file'}")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise error(f"{where} {path}: {parent} is a file, not a folder")
+            break
+    return path

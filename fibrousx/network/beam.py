@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import ufl
 
+from fibrousx import validation
 from fibrousx.network.sizing import NetworkError
 
 
@@ -27,17 +28,12 @@ class BeamSection:
     """A solid circular fibre of radius ``r`` (µm) and Young's modulus ``E``
     (kPa), Poisson's ratio ``nu``; shear factor k = 6(1 + ν)/(7 + 6ν) (Cowper)."""
 
-    E: float
-    r: float
-    nu: float = 0.3
+    E: float = validation.param(float, 0, lo_open=True, doc="Young's modulus, kPa")
+    r: float = validation.param(float, 0, lo_open=True, doc="radius, µm")
+    nu: float = validation.param(float, -1, 0.5, lo_open=True, hi_open=True, default=0.3, doc="Poisson's ratio")
 
     def __post_init__(self):
-        for name in ("E", "r"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise NetworkError(f"fibre {name} must be a positive number, got {value!r}")
-        if not -1 < self.nu < 0.5:
-            raise NetworkError(f"fibre Poisson's ratio must lie in (-1, 0.5), got {self.nu!r}")
+        validation.validate(self, NetworkError, owner="fibre")
 
     @property
     def area(self) -> float:

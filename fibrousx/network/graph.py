@@ -10,12 +10,16 @@ share its displacement and rotation.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from fibrousx import validation
 from fibrousx.network.sizing import Concentration, NetworkError
+
+#: Most fibres a random network may place: the crossing search compares every
+#: pair (20 000 fibres: 2·10⁸ pairs, about a minute).
+MAX_FIBRES = 20_000
 
 
 @dataclass(frozen=True)
@@ -162,15 +166,20 @@ def random_network(width, fibre_length, *, n_fibres=None, concentration: Concent
     bottom edge to the top are removed (:func:`prune`).
     """
     for name, value in (("width", width), ("fibre_length", fibre_length)):
-        if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
-            raise NetworkError(f"{name} must be a positive number, got {value!r}")
+        validation.check("network:", name, value, lo=0, lo_open=True, error=NetworkError)
+    validation.check("network:", "seed", seed, int, lo=0, error=NetworkError)
+    if merge_distance is not None:
+        validation.check("network:", "merge_distance", merge_distance, lo=0, error=NetworkError)
     span = width + fibre_length
     if (n_fibres is None) == (concentration is None):
         raise NetworkError("give either n_fibres or concentration")
     if concentration is not None:
-        n_fibres = int(round(concentration.length_per_area * span**2 / fibre_length))
-    if not (isinstance(n_fibres, (int, np.integer)) and n_fibres >= 1):
-        raise NetworkError(f"a network needs at least one fibre, got n_fibres={n_fibres!r}")
+        n_fibres = concentration.length_per_area * span**2 / fibre_length
+        if not n_fibres <= MAX_FIBRES:
+            raise NetworkError(f"network: the concentration asks for {n_fibres:.3g} fibres in the {width:g} µm "
+                               f"window, more than {MAX_FIBRES}; use a smaller window")
+        n_fibres = int(round(n_fibres))
+    validation.check("network:", "n_fibres", n_fibres, int, lo=1, hi=MAX_FIBRES, error=NetworkError)
     rng = np.random.default_rng(seed)
     centre = rng.uniform(-fibre_length / 2, width + fibre_length / 2, (n_fibres, 2))
     angle = rng.uniform(0.0, np.pi, n_fibres)
@@ -198,8 +207,9 @@ def triangular_lattice(spacing, columns, rows) -> Network:
     """A triangular lattice of ``columns`` × ``rows`` sites, bonds of length
     ``spacing``; the three bond directions are straight fibres (welded at every
     site).  Bottom row at y = 0, top row at y = (rows − 1) spacing √3/2."""
-    if columns < 2 or rows < 2:
-        raise NetworkError("a lattice needs at least 2 × 2 sites")
+    validation.check("lattice:", "spacing", spacing, lo=0, lo_open=True, error=NetworkError)
+    for name, value in (("columns", columns), ("rows", rows)):
+        validation.check("lattice:", name, value, int, lo=2, error=NetworkError)
     j, i = np.divmod(np.arange(columns * rows), columns)
     h = spacing * math.sqrt(3) / 2
     nodes = np.column_stack([(i + 0.5 * (j % 2)) * spacing, j * h])

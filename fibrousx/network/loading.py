@@ -18,11 +18,11 @@ length, nN/µm), divided by the layer thickness when one is given (kPa;
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from fibrousx import validation
 from fibrousx.network.sizing import NetworkError
 
 
@@ -30,9 +30,9 @@ from fibrousx.network.sizing import NetworkError
 class WindowTest:
     """Common part: the largest strain, grips, stress normalisation."""
 
-    strain: float
-    clamped: bool = False
-    thickness: float = 1.0
+    strain: float = validation.param(float, 0, 2, lo_open=True, default=0.5, doc="largest strain")
+    clamped: bool = validation.param(bool, default=False, doc="clamp the fibre ends' rotations")
+    thickness: float = validation.param(float, 0, lo_open=True, default=1.0, doc="layer thickness, µm")
     mode = ""
     driven = ""  # the component the top grip's strain drives
     bottom_held = ()  # components held at zero on the bottom grip
@@ -40,10 +40,7 @@ class WindowTest:
     anchored = False
 
     def __post_init__(self):
-        if not (math.isfinite(self.strain) and 0 < self.strain <= 2):
-            raise NetworkError(f"{self.mode} strain must lie in (0, 2], got {self.strain!r}")
-        if not (math.isfinite(self.thickness) and self.thickness > 0):
-            raise NetworkError(f"thickness must be a positive number, got {self.thickness!r}")
+        validation.validate(self, NetworkError, owner=f"{self.mode} test:")
 
     def apply(self, model):
         """Constrain ``model``'s grips; returns set_load(t) and stress()."""
@@ -73,13 +70,11 @@ class WindowTest:
 
 @dataclass(frozen=True, kw_only=True)
 class SimpleShear(WindowTest):
-    strain: float = 0.5
     mode, driven, bottom_held, top_held, anchored = "shear", "ux", ("ux", "uy"), ("uy",), False
 
 
 @dataclass(frozen=True, kw_only=True)
 class UniaxialTension(WindowTest):
-    strain: float = 0.5
     mode, driven, bottom_held, top_held, anchored = "uniaxial", "uy", ("uy",), (), True
 
 

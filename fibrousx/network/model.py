@@ -14,7 +14,6 @@ ranks, so networks are solved on one process (:data:`MPI.COMM_SELF`).
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import basix.ufl
@@ -25,7 +24,7 @@ import ufl
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fibrousx import compat
+from fibrousx import compat, validation
 from fibrousx.network import beam
 from fibrousx.network.graph import Network
 from fibrousx.network.sizing import NetworkError
@@ -85,9 +84,8 @@ class BeamModel:
         if np.any(network.lengths <= 1e-12 * max(network.width, network.height)):
             raise NetworkError("the network has zero-length segments")
         self.network, self.section = network, section
-        h = element_size or float(np.median(network.lengths)) / 3
-        if not (math.isfinite(h) and h > 0):
-            raise NetworkError(f"element_size must be a positive number, got {element_size!r}")
+        h = validation.check("network:", "element_size", element_size or float(np.median(network.lengths)) / 3,
+                             lo=0, lo_open=True, error=NetworkError)
         self.element_size = h
         points, cells = subdivide(network, h, min_elements)
         coord = basix.ufl.element("Lagrange", "interval", 1, shape=(2,))

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from fibrousx import validation
 from fibrousx.errors import UserError
 
 #: Specific volume of collagen v_c (ml/g), App. A.
@@ -32,15 +34,12 @@ class Concentration:
     """A collagen gel of concentration ``rho_c`` (mg/ml) with fibres of
     radius ``r`` (µm, App. A: 0.25)."""
 
-    rho_c: float
-    r: float = 0.25
-    v_c: float = SPECIFIC_VOLUME
+    rho_c: float = validation.param(float, 0, lo_open=True, doc="collagen concentration, mg/ml")
+    r: float = validation.param(float, 0, lo_open=True, default=0.25, doc="fibre radius, µm")
+    v_c: float = validation.param(float, 0, lo_open=True, default=SPECIFIC_VOLUME, doc="specific volume, ml/g")
 
     def __post_init__(self):
-        for name in ("rho_c", "r", "v_c"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise NetworkError(f"{name} must be a positive number, got {value!r}")
+        validation.validate(self, NetworkError, owner="concentration:")
 
     @property
     def volume_fraction(self) -> float:
