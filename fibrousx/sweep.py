@@ -55,18 +55,28 @@ def _label(overrides):
                     for k, v in overrides.items()) or "base"
 
 
-def _override_key(where, key, base):
-    """Check that a dotted key names a key of the case: ``section.key``, or
-    ``solver.petsc.option``."""
-    parts = key.split(".")
-    section = parts[0]
-    nested = len(parts) == 3 and parts[:2] == ["solver", "petsc"]
-    if len(parts) != 2 and not nested or section not in SECTIONS or section == "name" or not all(parts):
-        raise CaseError(f"{where} {key!r}: a key is section.key (or solver.petsc.option), "
-                        f"the section one of {', '.join(SECTIONS[1:])}")
-    allowed = section_keys(section, base.get(section, {}))
-    if not nested and allowed is not None and parts[1] not in allowed:
-        raise CaseError(f"{where} {key!r} names nothing: [{section}] has {', '.join(allowed)}")
+def _check_overrides(where, overrides: dict, base: dict):
+    """Check that every dotted key of ``overrides`` (key → its values) names a
+    key of the case: ``section.key``, ``solver.petsc.option``, or a whole
+    section given as a table; names are checked against the base's section
+    as these overrides change it (its type, or all of it)."""
+    merged = copy.deepcopy(base)
+    for key, values in overrides.items():
+        parts = key.split(".")
+        whole = len(parts) == 1 and all(isinstance(v, dict) for v in values)
+        nested = len(parts) == 3 and parts[:2] == ["solver", "petsc"]
+        if (len(parts) != 2 and not nested and not whole) or parts[0] not in SECTIONS[1:] or not all(parts):
+            raise CaseError(f"{where} {key!r}: a key is section.key, solver.petsc.option or a whole section "
+                            f"given as a table, the section one of {', '.join(SECTIONS[1:])}")
+        if whole:
+            merged[key] = values[0]
+        elif parts[1] == "type" and isinstance(merged.get(parts[0]), dict):
+            merged[parts[0]]["type"] = values[0]
+    for key in overrides:
+        parts = key.split(".")
+        allowed = section_keys(parts[0], merged.get(parts[0], {}))
+        if len(parts) == 2 and allowed is not None and parts[1] not in allowed:
+            raise CaseError(f"{where} {key!r} names nothing: [{parts[0]}] has {', '.join(allowed)}")
 
 
 def _grid_and_cases(study) -> tuple[list[dict], list[dict]]:
@@ -81,9 +91,9 @@ def _grid_and_cases(study) -> tuple[list[dict], list[dict]]:
         if not grid:
             raise CaseError("[grid] is empty: give dotted keys with lists of values, e.g. \"loading.beta\" = [0, 1]")
         for key, values in grid.items():
-            _override_key("[grid]", key, base)
             if not isinstance(values, list) or not values:
                 raise CaseError(f"[grid] {key!r} = {validation.show(values)}: must be a non-empty list of values")
+        _check_overrides("[grid]", grid, base)
         points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
     entries = [{}]
     if "cases" in study:
@@ -94,9 +104,7 @@ def _grid_and_cases(study) -> tuple[list[dict], list[dict]]:
             validation.table(f"[[cases]] entry {i}", entry, CaseError)
             if "name" in entry:
                 validation.file_name(f"[[cases]] entry {i} name", entry["name"], CaseError)
-            for key in entry:
-                if key != "name":
-                    _override_key(f"[[cases]] entry {i}", key, base)
+            _check_overrides(f"[[cases]] entry {i}", {k: [v] for k, v in entry.items() if k != "name"}, base)
     return points, entries
 
 
@@ -117,9 +125,8 @@ def _check_study(study):
         if key not in SWEEP_KEYS:
             raise CaseError(f"[sweep] {key!r}: unknown key; allowed: {', '.join(SWEEP_KEYS)}")
         validation.check("[sweep]", key, value, int, lo=1, error=CaseError)
-    for key in validation.table("[quick]", study.get("quick", {}), CaseError):
-        if key not in ("grid", "cases"):
-            _override_key("[quick]", key, study["base"])
+    quick = validation.table("[quick]", study.get("quick", {}), CaseError)
+    _check_overrides("[quick]", {k: [v] for k, v in quick.items() if k not in ("grid", "cases")}, study["base"])
 
 
 def expand(study: dict) -> list[tuple[str, dict, dict]]:
