@@ -114,7 +114,8 @@ def _check_study(study):
     unknown = set(study) - set(STUDY_KEYS)
     if unknown:
         raise CaseError(f"study: unknown key(s) {', '.join(sorted(unknown))}; allowed: {', '.join(STUDY_KEYS)}")
-    validation.file_name("study name", study.get("name"), CaseError)
+    if "name" in study:
+        validation.file_name("study name", study["name"], CaseError)
     if "base" not in study:
         raise CaseError("study: missing [base] case")
     validation.table("[base]", study["base"], CaseError)

@@ -25,7 +25,7 @@ def test_curve_bad_parameter_is_reported(tmp_path):
     p = run("curve", "--set", "E_b=-2", "--set", "nu=0.3", "--set", "chi=1", "--set", "lambda_c=1.1", "--set", "m=1",
             "--out", str(tmp_path))
     assert p.returncode != 0
-    assert "E_b = -2.0 is outside the allowed range" in p.stderr
+    assert p.returncode == 2 and "E_b = -2.0: must be a finite number > 0" in p.stderr
     assert "Traceback" not in p.stderr
 
 

@@ -53,7 +53,7 @@ def test_csv_round_trip_and_errors(tmp_path):
         fit.read_csv(bad, "uniaxial")
     with pytest.raises(fit.DataError, match="no such file"):
         fit.read_csv(tmp_path / "none.csv", "uniaxial")
-    with pytest.raises(fit.DataError, match="unknown test mode"):
+    with pytest.raises(fit.DataError, match="mode = .torsion.: must be one of .uniaxial., .shear."):
         fit.read_csv(good, "torsion")
 
 

@@ -13,13 +13,13 @@ from fibrousx.loading import Contraction, LoadingError
 @pytest.mark.parametrize("make, fragment", [
     (lambda: CellInMatrix(a=5.0, b=5.0, L=4.0), "does not fit in the matrix L = 4"),
     (lambda: CellInMatrix(z0=1.5, b=2.0), "cells overlap"),
-    (lambda: Substrate(H=0.0), "H = 0.0 must be a positive number"),
-    (lambda: Substrate(H=-1.0), "H = -1.0 must be a positive number"),
+    (lambda: Substrate(H=0.0), "H = 0.0: must be a finite number > 0"),
+    (lambda: Substrate(H=-1.0), "H = -1.0: must be a finite number > 0"),
     (lambda: Substrate(R=12.0, L=10.0), "does not fit on the disc"),
-    (lambda: CellInMatrix.spheroid(alpha=1.0), "alpha = 1.0 must be in"),
+    (lambda: CellInMatrix.spheroid(alpha=1.0), r"alpha = 1.0: must be a finite number in \[0, 1\)"),
     (lambda: CellInMatrix(a=1.0, b=2.0, outer="sphere"), "needs a spherical cell"),
     (lambda: CellInMatrix(h_cell=0.8), "too coarse"),
-    (lambda: CellInMatrix(order=3), "order = 3 must be 1 or 2"),
+    (lambda: CellInMatrix(order=3), "order = 3: must be one of 1, 2"),
 ])
 def test_impossible_geometry(make, fragment):
     with pytest.raises(GeometryError, match=fragment):
@@ -71,11 +71,11 @@ def test_contraction_from_volume():
 
 
 @pytest.mark.parametrize("make, fragment", [
-    (lambda: Contraction(1.0, 0.2), "100 % or more"),
-    (lambda: Contraction.isotropic(1.2), "100 % or more"),
-    (lambda: Contraction.from_volume(1.0, 0.5), "must be in \\[0, 1\\)"),
+    (lambda: Contraction(1.0, 0.2), "epsilon_a = 1.0: must be a finite number < 1"),
+    (lambda: Contraction.isotropic(1.2), "strain = 1.2: must be a finite number < 1"),
+    (lambda: Contraction.from_volume(1.0, 0.5), "volume_contraction = 1.0: must be a finite number in \\[0, 1\\)"),
     (lambda: Contraction.from_volume(0.5, 1.5), "beta = 1.5"),
-    (lambda: Contraction("a", 0.1), "not a number"),
+    (lambda: Contraction("a", 0.1), "epsilon_a = 'a': must be a finite number"),
 ])
 def test_impossible_contraction(make, fragment):
     with pytest.raises(LoadingError, match=fragment):
@@ -89,14 +89,14 @@ BASE = {"geometry": {"type": "CellInMatrix", "L": 10.0},
 
 @pytest.mark.parametrize("change, fragment", [
     ({"geometry": {"type": "CellInMatrix", "Length": 10.0}}, r"\[geometry\]: unknown key 'Length'; allowed: .*L"),
-    ({"geometry": {"type": "Box"}}, r"type = 'Box'; choose one of CellInMatrix, Substrate"),
+    ({"geometry": {"type": "Box"}}, r"\[geometry\] type = 'Box': choose one of CellInMatrix, Substrate"),
     ({"material": {"type": "NeoHookean", "E": 1.0, "nu": 0.3}}, r"\[material\]: unknown key 'E'"),
-    ({"material": {"type": "NeoHookean", "E_b": -1.0, "nu": 0.3}}, r"E_b = -1.0 is outside"),
+    ({"material": {"type": "NeoHookean", "E_b": -1.0, "nu": 0.3}}, r"\[material\] NeoHookean: E_b = -1.0: must be"),
     ({"loading": {"strain": 0.1, "beta": 1.0}}, r"\[loading\]: give one of"),
     ({"boundaries": {"top": "fixed"}}, r"unknown boundary 'top'"),
-    ({"boundaries": {"outer_r": "glued"}}, r"kind 'glued' is not one of fixed, roller, free"),
+    ({"boundaries": {"outer_r": "glued"}}, r"outer_r = 'glued': must be one of 'fixed', 'roller', 'free'"),
     ({"boundaries": {"axis": "free"}}, r"symmetry axis/plane"),
-    ({"solver": {"degree": 3}}, r"degree = 3; allowed: 1, 2"),
+    ({"solver": {"degree": 3}}, r"\[solver\] degree = 3: must be one of 1, 2"),
     ({"solver": {"tolerance": 1e-3}}, r"\[solver\]: unknown key 'tolerance'"),
     ({"output": {}}, r"\[case\]: unknown key 'output'"),
 ])
@@ -119,7 +119,7 @@ def test_case_from_toml(tmp_path):
 
 
 @pytest.mark.parametrize("solver, fragment", [
-    ({"initial_increment": 0.0}, r"initial_increment = 0.0 must be a number in \(0, 1\]"),
+    ({"initial_increment": 0.0}, r"initial_increment = 0.0: must be a finite number in \(0, 1\]"),
     ({"min_increment": "small"}, r"min_increment = 'small'"),
     ({"min_increment": 0.5, "initial_increment": 0.25}, r"min_increment = 0.5 exceeds initial_increment"),
 ])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fibrousx import pointwise
-from fibrousx.materials import (FibrousWang, IsochoricExponential, LinearElastic, NeoHookean,
+from fibrousx.materials import (FibrousWang, IsochoricExponential, LinearElastic, MaterialError, NeoHookean,
                                 PrincipalExponential)
 
 BASE = dict(E_b=2.0, nu=0.3, chi=50.0, lambda_c=1.02, m=30.0)
@@ -17,32 +17,32 @@ BASE = dict(E_b=2.0, nu=0.3, chi=50.0, lambda_c=1.02, m=30.0)
 @pytest.mark.parametrize(
     "key, value, fragment",
     [
-        ("E_b", 0.0, "E_b = 0.0 is outside the allowed range (0, inf)"),
-        ("E_b", -1.0, "E_b = -1.0 is outside"),
-        ("nu", 0.5, "nu = 0.5 is outside the allowed range (-1, 0.5)"),
+        ("E_b", 0.0, "FibrousWang: E_b = 0.0: must be a finite number > 0"),
+        ("E_b", -1.0, "E_b = -1.0: must be"),
+        ("nu", 0.5, "nu = 0.5: must be a finite number in (-1, 0.5)"),
         ("nu", -1.0, "nu = -1.0"),
-        ("chi", -0.1, "chi = -0.1 is outside the allowed range [0, inf)"),
-        ("lambda_c", 0.99, "lambda_c = 0.99 is outside the allowed range [1, inf)"),
+        ("chi", -0.1, "chi = -0.1: must be a finite number ≥ 0"),
+        ("lambda_c", 0.99, "lambda_c = 0.99: must be a finite number ≥ 1"),
         ("lambda_t", -0.01, "lambda_t = -0.01"),
-        ("m", -1.0, "m = -1.0 is outside the allowed range [0, inf)"),
-        ("n", 0.5, "n = 0.5 is outside the allowed range [1, inf)"),
+        ("m", -1.0, "m = -1.0: must be a finite number in [0, 1000]"),
+        ("n", 0.5, "n = 0.5: must be a finite number in [1, 100]"),
     ],
 )
 def test_bad_parameter_is_named(key, value, fragment):
-    with pytest.raises(ValueError, match=fragment.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
+    with pytest.raises(MaterialError, match=fragment.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
         FibrousWang(**{**BASE, key: value})
 
 
 @pytest.mark.parametrize("value", ["2", None, float("nan"), True])
 def test_non_number_is_named(value):
-    with pytest.raises(TypeError, match="E_b"):
+    with pytest.raises(MaterialError, match="E_b"):
         FibrousWang(**{**BASE, "E_b": value})
 
 
 def test_E_f_negative_and_both_given():
-    with pytest.raises(ValueError, match="E_f = -1"):
+    with pytest.raises(MaterialError, match="E_f = -1"):
         FibrousWang(E_b=1.0, nu=0.3, E_f=-1.0, lambda_c=1.02, m=1.0)
-    with pytest.raises(TypeError, match="exactly one of chi or E_f"):
+    with pytest.raises(MaterialError, match="exactly one of chi or E_f"):
         FibrousWang(E_b=1.0, nu=0.3, E_f=1.0, chi=1.0, lambda_c=1.02, m=1.0)
 
 
@@ -79,11 +79,11 @@ def test_bulk_alternatives():
     a = NeoHookean(E_b=2.0, nu=0.3)
     b = NeoHookean(mu=a.shear_modulus, kappa=a.bulk_modulus)
     assert (b.E_b, b.nu) == pytest.approx((2.0, 0.3), rel=1e-14)
-    with pytest.raises(TypeError, match="not both"):
+    with pytest.raises(MaterialError, match="not both"):
         NeoHookean(E_b=2.0, nu=0.3, mu=1.0, kappa=1.0)
-    with pytest.raises(TypeError, match="give both E_b and nu"):
+    with pytest.raises(MaterialError, match="give both E_b and nu"):
         NeoHookean(E_b=2.0)
-    with pytest.raises(ValueError, match="mu = -1"):
+    with pytest.raises(MaterialError, match="mu = -1"):
         NeoHookean(mu=-1.0, kappa=1.0)
 
 

@@ -72,9 +72,9 @@ def test_merging_welds_close_crossings():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    ({"n_fibres": 0}, "at least one fibre"),
+    ({"n_fibres": 0}, "n_fibres = 0: must be an integer in"),
     ({"n_fibres": 5, "fibre_length": 10.0, "width": 1000.0}, "no cluster"),
-    ({"n_fibres": 10, "width": -1.0}, "width must be a positive"),
+    ({"n_fibres": 10, "width": -1.0}, "width = -1.0: must be a finite number > 0"),
     ({"n_fibres": 10, "concentration": Concentration(rho_c=3.0)}, "either n_fibres or concentration"),
 ])
 def test_bad_networks_are_refused(kwargs, message):
@@ -86,14 +86,14 @@ def test_bad_networks_are_refused(kwargs, message):
 @pytest.mark.parametrize("kwargs", [{"rho_c": -1.0}, {"rho_c": 0.0}, {"rho_c": 3.0, "r": -0.25},
                                     {"rho_c": float("nan")}])
 def test_bad_concentrations_are_refused(kwargs):
-    with pytest.raises(NetworkError, match="must be a positive number"):
+    with pytest.raises(NetworkError, match="must be a finite number > 0"):
         Concentration(**kwargs)
 
 
 def test_bad_sections_and_tests_are_refused():
-    with pytest.raises(NetworkError, match="radius|r must"):
+    with pytest.raises(NetworkError, match="fibre r = 0.0: must be"):
         BeamSection(E=300.0, r=0.0)
-    with pytest.raises(NetworkError, match="E must"):
+    with pytest.raises(NetworkError, match="fibre E = -1.0: must be"):
         BeamSection(E=-1.0, r=0.25)
     with pytest.raises(NetworkError, match="strain"):
         loading.SimpleShear(strain=-0.1)
@@ -316,14 +316,15 @@ def test_networks_run_on_one_process():
         BeamModel(net, BeamSection(E=1.0, r=0.1), comm=comm)
     from fibrousx.cli import main
 
-    with pytest.raises(SystemExit, match="without mpirun"):
+    with pytest.raises(SystemExit) as info:
         main(["network", "generate", "--out", "unused"])
+    assert info.value.code == 2
 
 
 test_networks_run_on_one_process = pytest.mark.mpi(test_networks_run_on_one_process)
 
 
-def test_network_commands(tmp_path, monkeypatch):
+def test_network_commands(tmp_path, monkeypatch, capsys):
     """generate → load → fit from the command line, and clean errors that
     leave no output folder behind."""
     import json
@@ -346,11 +347,12 @@ def test_network_commands(tmp_path, monkeypatch):
     fitted = json.loads((out / "fit.json").read_text())["values"]
     assert set(fitted) == {"lambda_c", "chi", "m", "E_b", "nu"} and fitted["lambda_c"] > 1
     for argv, message in ((["network", "load", str(tmp_path / "none.json")], "no such file"),
-                          (["network", "generate", "--concentration", "-1", "--out", str(out)], "rho_c must be"),
+                          (["network", "generate", "--concentration", "-1", "--out", str(out)], "--concentration"),
                           (["network", "generate", "--fibres", "3", "--fibre-length", "5", "--out", str(out)],
                            "no cluster"),
                           (["network", "load"], "give the NETWORK.json"),
-                          (["network", "load", str(out / "network.json"), "--thickness", "0"], "must be positive")):
-        with pytest.raises(SystemExit, match=message):
+                          (["network", "load", str(out / "network.json"), "--thickness", "0"], "must be a finite number > 0")):
+        with pytest.raises(SystemExit) as info:
             main(argv)
+        assert info.value.code == 2 and message in capsys.readouterr().err
     assert not (tmp_path / "output").exists()

@@ -593,3 +593,17 @@ def test_library_probe(expression, error, fragments):
     with pytest.raises(error) as info:
         eval(expression, namespace)
     _one_sentence(str(info.value), fragments)
+
+
+def test_fit_fix_of_a_default_free_parameter_is_honoured(tmp_path):
+    """`fit --fix chi=…` without --free fixes chi (it used to stay free and be
+    fitted over the fixed value); the rest of the default free set is fitted."""
+    from fibrousx.cli import main
+
+    _files(tmp_path)
+    main(["fit", "--uniaxial", str(tmp_path / "data.csv"), "--fix", "E_b=2", "--fix", "nu=0.3", "--fix", "chi=8.5",
+          "--json", str(tmp_path / "fit.json")])
+    result = json.loads((tmp_path / "fit.json").read_text())
+    assert set(result["values"]) == {"lambda_c", "m"}
+    assert result["material"]["chi"] == 8.5
+    assert result["values"]["lambda_c"] == pytest.approx(1.1, rel=1e-4)  # the data are Fig. 1c's law
