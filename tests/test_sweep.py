@@ -33,7 +33,7 @@ def test_expand_grid_and_list():
 def test_expand_rejects_bad_studies():
     with pytest.raises(CaseError, match="give a \\[grid\\], \\[\\[cases\\]\\] or both"):
         sweep.expand({"base": BASE})
-    with pytest.raises(CaseError, match="unknown key 'chii'"):
+    with pytest.raises(CaseError, match="'material.chii' names nothing"):
         sweep.expand({"base": BASE, "grid": {"material.chii": [1.0]}})
     with pytest.raises(CaseError, match="unknown key"):
         sweep.expand({"base": BASE, "grid": {}, "extra": 1})
