@@ -8,10 +8,16 @@ boundaries, solver), read from TOML or a dict.
                          volume_contraction, beta
     [boundaries]         boundary name = "fixed" | "roller" | "free"
     [solver]             degree, initial_increment, min_increment,
-                         max_increment, [solver.petsc] options
+                         max_increment, max_elements (the estimated
+                         element count allowed, default 10⁶), [solver.petsc]
+                         options
     [measures]           lambda_c (aligned region; default the material's)
+    name                 names the output folder: letters, digits, spaces
+                         and _.,=+()- only (default the file's name)
 
-Every unknown key is reported with the keys allowed in its place.
+Every unknown key is reported with the keys allowed in its place, every bad
+value with its section, key and what it must be; nothing needs DOLFINx or
+gmsh, and nothing is built before the whole case is valid.
 """
 
 from __future__ import annotations
@@ -42,7 +48,8 @@ LOADING_FORMS = (("strain",), ("epsilon_a", "epsilon_b"), ("volume_contraction",
 MEASURES_KEYS = ("lambda_c",)
 
 #: Default limit on the estimated element count (``[solver] max_elements``):
-#: about 2 GB for the P2 LU (2D) or GAMG (3D) solve of the largest such mesh.
+#: 400 times the largest mesh of the paper's studies (Fig. 3e, about 2.4e3
+#: triangles); P2 on 10⁶ elements is about 4·10⁶ unknowns in 2D and in 3D.
 MAX_ELEMENTS = 1_000_000
 
 
@@ -80,11 +87,11 @@ def section_keys(section, table) -> tuple | None:
 def _geometry(table):
     cls, kw = _typed("geometry", table, GEOMETRIES)
     allowed = section_keys("geometry", table)[1:]
-    if cls.__name__ == "CellInMatrix" and ("alpha" in kw or "R" in kw):
-        _unknown("geometry", kw, [k for k in allowed if k not in ("a", "b")])
-        return cls.spheroid(**kw)
-    _unknown("geometry", kw, [k for k in allowed if k not in ("R", "alpha")] if cls.__name__ == "CellInMatrix"
-             else allowed)
+    if cls is GEOMETRIES["CellInMatrix"]:  # semi-axes a, b or size R and shape alpha, not both
+        spheroid = "alpha" in kw or "R" in kw
+        _unknown("geometry", kw, [k for k in allowed if k not in (("a", "b") if spheroid else ("R", "alpha"))])
+        return cls.spheroid(**kw) if spheroid else cls(**kw)
+    _unknown("geometry", kw, allowed)
     return cls(**kw)
 
 

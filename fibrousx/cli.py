@@ -15,15 +15,17 @@ REPRODUCIBLE = ("fig1", "networks", "fig2", "fig3", "fig4", "fig5", "fig6", "fig
 
 
 def _number(kind=float, lo=-math.inf, hi=math.inf, lo_open=False):
-    """An argparse type: a finite number (or integer) in a range, checked by
-    :func:`fibrousx.validation.check` (argparse names the option)."""
+    """An argparse type: a finite number (or integer) in a range, as a
+    :class:`fibrousx.validation.Check` states it (argparse names the option)."""
+    spec = validation.Check(kind, lo, hi, lo_open)
+
     def parse(text):
         try:
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
-        if not validation.Check(kind, lo, hi, lo_open).accepts(value):
-            raise argparse.ArgumentTypeError(f"{text}: must be {validation.Check(kind, lo, hi, lo_open).requirement()}")
+        if not spec.accepts(value):
+            raise argparse.ArgumentTypeError(f"{text}: must be {spec.requirement()}")
         return value
     return parse
 
@@ -48,9 +50,14 @@ def _parse_assignments(items, what):
     return out
 
 
+#: A parameter given with --set replaces these of a preset (its alternatives).
+_REPLACES = {"E_f": ("chi",), "chi": ("E_f",), "mu": ("E_b", "nu"), "kappa": ("E_b", "nu")}
+
+
 def _material(args):
     """The material of ``--preset`` or ``--material``, with the ``--set``
-    parameters (over the preset's, which are FibrousWang's)."""
+    parameters over the preset's (FibrousWang's; E_f replaces the preset's
+    chi, mu and kappa its E_b and nu)."""
     import dataclasses
 
     from fibrousx import materials
@@ -66,7 +73,11 @@ def _material(args):
     for key in given:
         if key not in names:
             raise UserError(f"--set {key}: {name} has no parameter {key}; its parameters: {', '.join(names)}")
-    return cls(**{**(materials.PRESETS[args.preset] if args.preset else {}), **given})
+    preset = dict(materials.PRESETS[args.preset]) if args.preset else {}
+    for key in given:
+        for replaced in _REPLACES.get(key, ()):
+            preset.pop(replaced, None)
+    return cls(**{**preset, **given})
 
 
 def cmd_curve(args):
@@ -101,7 +112,7 @@ def cmd_fit(args):
     data = [fit.read_csv(p, "uniaxial", args.measure) for p in args.uniaxial or []]
     data += [fit.read_csv(p, "shear", args.measure) for p in args.shear or []]
     if not data:
-        raise UserError("fibrousx fit: give data with --uniaxial FILE and/or --shear FILE")
+        raise UserError("fit: give data with --uniaxial FILE and/or --shear FILE")
     fixed = _parse_assignments(args.fix, "--fix")
     if args.free is None:  # the default free parameters, less the ones fixed
         free = tuple(k for k in fit.DEFAULT_FREE if k not in fixed)
@@ -186,13 +197,13 @@ def cmd_network(args):
     from fibrousx.solver import ConvergenceError
 
     if MPI.COMM_WORLD.size > 1:
-        raise UserError("fibrousx network: networks are solved on one process; run it without mpirun")
+        raise UserError("network: networks are solved on one process; run it without mpirun")
     if args.action != "generate" and not args.network:
-        raise UserError(f"fibrousx network {args.action}: give the NETWORK.json to {args.action}")
+        raise UserError(f"network {args.action}: give the NETWORK.json to {args.action}")
     out = validation.output_path("--out", args.out)
     if args.action == "generate":
         if args.fibres is not None and args.concentration is not None:
-            raise UserError("fibrousx network generate: give --fibres or --concentration, not both")
+            raise UserError("network generate: give --fibres or --concentration, not both")
         rho_c = 3.0 if args.concentration is None else args.concentration
         conc = Concentration(rho_c=rho_c, r=args.radius) if args.fibres is None else None
         net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,

@@ -607,3 +607,26 @@ def test_fit_fix_of_a_default_free_parameter_is_honoured(tmp_path):
     assert set(result["values"]) == {"lambda_c", "m"}
     assert result["material"]["chi"] == 8.5
     assert result["values"]["lambda_c"] == pytest.approx(1.1, rel=1e-4)  # the data are Fig. 1c's law
+
+
+@pytest.mark.parametrize("setting, parameters", [("chi=3", {"chi": 3.0}), ("E_f=40", {"E_f": 40.0}),
+                                                 ("m=2", {"m": 2.0})])
+def test_curve_set_applies_over_a_preset(tmp_path, setting, parameters):
+    """`curve --preset fig1c --set …` used to ignore --set; now the curve is
+    that of the preset with the parameter replaced (E_f in place of χ)."""
+    import csv
+
+    import numpy as np
+
+    from fibrousx import curves
+    from fibrousx.cli import main
+    from fibrousx.materials import PRESETS, FibrousWang
+
+    main(["curve", "--preset", "fig1c", "--set", setting, "--points", "7", "--out", str(tmp_path)])
+    rows = list(csv.DictReader(open(tmp_path / "FibrousWang_uniaxial.csv")))
+    given = {k: v for k, v in PRESETS["fig1c"].items() if not ("E_f" in parameters and k == "chi")}
+    expected = curves.uniaxial(FibrousWang(**{**given, **parameters}), np.linspace(0, 0.3, 7)).nominal
+    preset = curves.uniaxial(FibrousWang.fig1c(), np.linspace(0, 0.3, 7)).nominal
+    stress = np.array([float(r["stress"]) for r in rows])
+    assert stress == pytest.approx(expected, rel=1e-9)  # written with 10 digits
+    assert not np.allclose(stress, preset)
