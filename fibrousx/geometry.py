@@ -76,7 +76,10 @@ class Geometry:
         the cell S comes from the distances of a regular grid of points
         (``resolution`` per axis), near it from the refined entity's measure
         S0 and the grid's volume within d0 = two grid spacings, so a size of
-        1e-9 costs nothing to estimate.  Needs neither gmsh nor a mesh."""
+        1e-9 costs nothing to estimate.  Needs neither gmsh nor a mesh.
+        Measured against gmsh 4.13 (Mesh.Algorithm 6) on eleven geometries
+        (cells, spheroids, a pair and a shell in 2D, the 3D octant and full
+        box, both substrates): estimate/gmsh from 0.80 to 1.36."""
         with np.errstate(over="ignore", invalid="ignore"):  # a domain of 1e300 gives inf, not a warning
             return self._estimated_elements(resolution)
 
