@@ -1,7 +1,8 @@
 """Parametrised gmsh geometries with named boundaries (Sec. 3, Figs. 2–6).
 
-Each geometry is a frozen dataclass: its fields are the parameters (lengths in
-units of the cell size R unless stated), :meth:`check` rejects impossible
+Each geometry is a frozen dataclass: its fields are the parameters (lengths
+in the user's unit; gmsh builds :meth:`Geometry.nondimensional`, in units of
+the cell size R), :meth:`check` rejects impossible
 geometry before gmsh runs, and :meth:`build` adds the model to an initialised
 gmsh session.  Region and boundary tags are fixed per class (``TAGS``) so the
 meshes read back carry them by name.  Meshes are generated and cached by
@@ -46,6 +47,8 @@ class Geometry:
     axisymmetric = True
     #: displacement components prescribed on the cell interface (None: all)
     interface_components = None
+    #: the fields that are lengths (``growth`` is a length per length)
+    LENGTHS = ("h_cell", "h_max")
 
     def check(self):
         _positive(self, "h_cell", "growth", "h_max")
@@ -57,6 +60,14 @@ class Geometry:
 
     def parameters(self) -> dict:
         return {"type": type(self).__name__, **dataclasses.asdict(self)}
+
+    def nondimensional(self):
+        """The same geometry with every length in units of R: what gmsh builds
+        and the problem solves, so that no absolute tolerance (OpenCASCADE's
+        1e-7, by which its bounding boxes are loose; DOLFINx's point search)
+        depends on the user's length unit."""
+        R = self.R
+        return dataclasses.replace(self, **{name: getattr(self, name) / R for name in self.LENGTHS})
 
     # -- gmsh helpers -------------------------------------------------------
     def _size_field(self, gmsh, entities, dim):
@@ -110,6 +121,7 @@ class CellInMatrix(Geometry):
 
     TAGS = {"matrix": 1, "cell": 1, "axis": 2, "sym_z": 3, "outer_r": 4, "outer_z": 5,
             "sym_y": 6, "outer_y": 7, "outer": 8, "axis_top": 9}
+    LENGTHS = Geometry.LENGTHS + ("a", "b", "L", "z0")
 
     @property
     def axisymmetric(self):
@@ -259,6 +271,7 @@ class Substrate(Geometry):
     L: float = 10.0
 
     TAGS = {"matrix": 1, "cell": 1, "axis": 2, "bottom": 3, "side": 4, "free_top": 5}
+    LENGTHS = Geometry.LENGTHS + ("R", "H", "L")
     interface_components = (0,)  # the patch's radial displacement only
     cell_centre = (0.0, 0.0)
 
@@ -310,6 +323,7 @@ class SubstratePair(Geometry):
     dim = 3
     axisymmetric = False
     TAGS = {"matrix": 1, "cell": 1, "sym_x": 2, "sym_y": 3, "side_x": 4, "side_y": 5, "bottom": 6, "free_top": 7}
+    LENGTHS = Geometry.LENGTHS + ("R", "d", "H", "Lx", "Ly")
     interface_components = (0, 1)
 
     @property

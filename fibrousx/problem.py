@@ -8,9 +8,19 @@ always has u_r = 0; symmetry planes of quarter/octant models are rollers.
 The cell interface moves affinely (:mod:`fibrousx.loading`), scaled by the
 load factor; on a substrate only its radial displacement is prescribed (the
 cell pulls the gel surface tangentially; NOTES 13).
+
+A problem is nondimensional: it meshes and solves the geometry in units of
+the cell size R (:meth:`fibrousx.geometry.Geometry.nondimensional`) and
+measures stresses in units of the material's reference modulus
+(:func:`fibrousx.stress.reference_modulus`), so that neither OpenCASCADE's
+and DOLFINx's absolute geometric tolerances nor PETSc's absolute ones depend
+on the user's units.  Its mesh, ``u``, ``geometry`` and stresses are in those
+units; :attr:`CellProblem.units` converts results back.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import dolfinx
 import dolfinx.fem
@@ -21,7 +31,7 @@ from petsc4py import PETSc
 from fibrousx import meshing
 from fibrousx.forms import hyperelastic_forms
 from fibrousx.solver import NewtonSolver, continuation
-from fibrousx.stress import with_constants
+from fibrousx.stress import InUnits, reference_modulus, with_constants
 from fibrousx.errors import UserError
 
 BOUNDARY_KINDS = ("fixed", "roller", "free")
@@ -59,21 +69,37 @@ def boundary_conditions(geometry, boundaries: dict) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class Units:
+    """A problem's units in the user's: ``length`` (R) and ``stress`` (the
+    reference modulus); a force (a stress times an area) is in ``force``."""
+
+    length: float
+    stress: float
+
+    @property
+    def force(self) -> float:
+        return self.stress * self.length**2
+
+
 class CellProblem:
-    """The finite-element model of one case (geometry, material, contraction)."""
+    """The finite-element model of one case (geometry, material, contraction),
+    in the units of the module docstring."""
 
     def __init__(self, geometry, material, contraction, *, degree=2, boundaries=None, comm=MPI.COMM_WORLD,
                  petsc_options=None):
-        self.geometry, self.material, self.contraction = geometry, material, contraction
+        self.units = Units(length=geometry.R, stress=reference_modulus(material))
+        self.geometry, self.material, self.contraction = geometry.nondimensional(), material, contraction
         self.boundaries = boundary_conditions(geometry, boundaries)
-        self.mesh = meshing.mesh(geometry, comm)
+        self.mesh = meshing.mesh(self.geometry, comm)
         domain = self.mesh.mesh
         gdim = domain.geometry.dim
         self.axisymmetric = geometry.axisymmetric
         self.V = dolfinx.fem.functionspace(domain, ("Lagrange", degree, (gdim,)))
         self.u = dolfinx.fem.Function(self.V, name="displacement")
         self.degree = degree
-        self.symbolic, self.constants = with_constants(material, domain)
+        symbolic, self.constants = with_constants(material, domain)
+        self.symbolic = InUnits(symbolic, dolfinx.fem.Constant(domain, PETSc.ScalarType(self.units.stress)))
         energy, residual, jacobian = hyperelastic_forms(self.symbolic, self.u, self.axisymmetric)
         self.energy = energy
         self._loaded = []  # (Function, its values at full load)

@@ -49,12 +49,12 @@ def measure(case, problem) -> dict:
     """All measures of a converged state (NOTES 10–12), normalised by R:
     profiles u/u0 along the geometry's profile lines and their sensing
     distances X_c (the first line's is ``X_c_over_R``), F(X) for spheres,
-    the aligned region's reach X_t."""
-    geo = problem.geometry
+    the aligned region's reach X_t; u and F0 in the user's units."""
+    geo, units = problem.geometry, problem.units
     out = {}
     for i, name in enumerate(geo.profile_lines()):
         X, u = measures.line_profile(problem, name)
-        out[f"profile_{name}"] = {"X_over_R": X / geo.R, "u": u,  # u/u0 only where u0 ≠ 0 (β = 1 equator)
+        out[f"profile_{name}"] = {"X_over_R": X / geo.R, "u": u * units.length,  # u/u0 only where u0 ≠ 0 (β = 1 equator)
                                   "u_over_u0": u / u[0] if u[0] != 0 else None}
         out[f"X_c_over_R_{name}"] = measures.sensing_distance(X, u) / geo.R
         if i == 0:
@@ -62,7 +62,7 @@ def measure(case, problem) -> dict:
     if getattr(geo, "a", None) is not None and geo.a == geo.b:
         X = out["profile_r"]["X_over_R"] * geo.R
         F = measures.force_profile(problem, X)
-        out["force_profile"] = {"X_over_R": X / geo.R, "F_over_F0": F / F[0], "F0": F[0],
+        out["force_profile"] = {"X_over_R": X / geo.R, "F_over_F0": F / F[0], "F0": F[0] * units.force,
                                 "measure": "4 pi X^2 P_RR (nominal stress, reference sphere)"}
     if case.lambda_c is not None:
         reach = measures.aligned_region(problem, case.lambda_c)
@@ -74,7 +74,7 @@ def measure(case, problem) -> dict:
 
 
 def write_fields(problem, out: Path, lambda_c):
-    """VTX files: the displacement and per-cell fibre fields."""
+    """VTX files: the displacement and per-cell fibre fields, in the user's units."""
     import dolfinx
     import dolfinx.fem
     import dolfinx.io
@@ -90,6 +90,7 @@ def write_fields(problem, out: Path, lambda_c):
     cells = np.arange(n, dtype=np.int32)
     F = np.asarray(compat.expression(kin.F, mid).eval(mesh, cells)).reshape(n, 3, 3)
     sigma = np.asarray(compat.expression(cauchy(problem.symbolic, kin), mid).eval(mesh, cells)).reshape(n, 9)
+    sigma *= problem.units.stress
     lam, N = measures.principal_state(np.swapaxes(F, 1, 2) @ F)
     nvec = np.einsum("nij,nj->ni", F, N)
     nvec /= np.linalg.norm(nvec, axis=1, keepdims=True)
@@ -105,10 +106,19 @@ def write_fields(problem, out: Path, lambda_c):
         f.x.array.reshape(-1, bs)[V.dofmap.list[:n, 0]] = np.asarray(values).reshape(n, bs)
         f.x.scatter_forward()
         functions.append(f)
-    with dolfinx.io.VTXWriter(mesh.comm, str(out / "displacement.bp"), [problem.u], engine="BP4") as w:
-        w.write(0.0)
-    with dolfinx.io.VTXWriter(mesh.comm, str(out / "cells.bp"), functions, engine="BP4") as w:
-        w.write(0.0)
+    u = problem.u.copy()
+    u.name = problem.u.name
+    u.x.array[:] *= problem.units.length
+    x = mesh.geometry.x
+    reference = x.copy()
+    x *= problem.units.length  # the mesh in the user's unit while writing
+    try:
+        with dolfinx.io.VTXWriter(mesh.comm, str(out / "displacement.bp"), [u], engine="BP4") as w:
+            w.write(0.0)
+        with dolfinx.io.VTXWriter(mesh.comm, str(out / "cells.bp"), functions, engine="BP4") as w:
+            w.write(0.0)
+    finally:
+        x[:] = reference
 
 
 def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=None) -> dict:

@@ -5,11 +5,22 @@ conditions, nothing about cells.  PETSc options pass through under a prefix
 (default ``fibrousx_``), so ``-fibrousx_ksp_type gmres`` or an options dict
 chooses the linear solver; defaults are LU (MUMPS) in 2D and CG + GAMG with
 the rigid-body near-nullspace in 3D.
+
+Converged means converged: whatever SNES reports (its tests are absolute or
+relative to the first residual of a step, and an option can loosen them),
+a solve counts as converged only if (:meth:`NewtonSolver.check`) the
+residual on the free DOFs is at most :data:`RESIDUAL_TOLERANCE` of the
+reaction on the constrained DOFs, and the correction a further Newton step
+would make at most :data:`UPDATE_TOLERANCE` of the largest displacement.
+Both are ratios of like quantities, so they do not depend on the units of
+the problem.  Otherwise the solve counts as diverged (reason
+``REFUSED_RESIDUAL`` or ``REFUSED_UPDATE``) and load stepping cuts back.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -22,6 +33,15 @@ from petsc4py import PETSc
 from fibrousx import compat
 
 _counter = itertools.count()
+
+#: Largest accepted ‖R_free‖₂ / ‖R_D‖₂ (free-DOF residual / reaction); the
+#: converged solves of the cell tests reach at most 7.7e-10.
+RESIDUAL_TOLERANCE = 1e-8
+#: Largest accepted ‖δ‖∞ / ‖u‖∞ (the next Newton correction / displacement);
+#: the converged solves of the cell tests reach at most 4.0e-10.
+UPDATE_TOLERANCE = 1e-8
+
+_SNES_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 
 
 class ConvergenceError(RuntimeError):
@@ -97,22 +117,41 @@ def _forget_options(names):
 
 @dataclass
 class SolveResult:
+    """One solve: ``reason`` is SNES's (e.g. ``"CONVERGED_FNORM_RELATIVE"``),
+    or ``"REFUSED_RESIDUAL"`` / ``"REFUSED_UPDATE"`` when SNES reported
+    convergence and the check refused it (``message`` says why, with both
+    numbers); ``residual`` and ``update`` are the checked ratios."""
+
     converged: bool
     iterations: int
-    reason: int
+    reason: str
     residual_norms: list = field(default_factory=list)
+    residual: float = math.nan
+    update: float = math.nan
+    message: str = ""
+
+
+def _reason_name(reason: int) -> str:
+    return _SNES_REASONS.get(reason, str(reason))
 
 
 class NewtonSolver:
     """SNES on R(u) = 0 with Jacobian J and Dirichlet conditions ``bcs``."""
 
-    def __init__(self, residual, jacobian, u, bcs, *, linear=False, prefix="fibrousx_", options=None):
+    def __init__(self, residual, jacobian, u, bcs, *, linear=False, prefix="fibrousx_", options=None,
+                 residual_tolerance=RESIDUAL_TOLERANCE, update_tolerance=UPDATE_TOLERANCE):
         self.u, self.bcs = u, bcs
+        self.residual_tolerance, self.update_tolerance = residual_tolerance, update_tolerance
         self.R, self.J = compat.form(residual), compat.form(jacobian)
         comm = u.function_space.mesh.comm
         self.b = compat.create_vector(self.R)
         self.A = dolfinx.fem.petsc.create_matrix(self.J)
         self.x = self.b.duplicate()
+        self._r, self._dx = self.b.duplicate(), self.b.duplicate()  # for the check
+        self._free = np.ones(self.b.getLocalSize(), dtype=bool)  # owned DOFs without a Dirichlet condition
+        for bc in bcs:
+            dofs, owned = bc.dof_indices()
+            self._free[dofs[:owned]] = False
         gdim = u.function_space.mesh.geometry.dim
         if gdim == 3:
             nullspace, self._modes = rigid_body_modes(u.function_space)
@@ -160,35 +199,94 @@ class NewtonSolver:
         A.assemble()
 
     def solve(self) -> SolveResult:
-        """Newton from the current ``u``; a failed solve leaves ``u`` as it was."""
+        """Newton from the current ``u``, then the check of the module
+        docstring; a failed or refused solve leaves ``u`` as it was."""
         self._norms = []
         start = self.u.x.array.copy()
         self.u.x.petsc_vec.copy(self.x)
         self.snes.solve(None, self.x)
-        reason = self.snes.getConvergedReason()
-        ok = reason > 0 and all(np.isfinite(self._norms))
-        if ok:
+        iterations = self.snes.getIterationNumber()
+        code = self.snes.getConvergedReason()
+        result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations, _reason_name(code),
+                             list(self._norms))
+        if result.converged:
             self.x.copy(self.u.x.petsc_vec)
-        else:  # the residual callback wrote the iterates into u
+            self.u.x.scatter_forward()
+            self._check(result)
+        if not result.converged:  # the residual callback wrote the iterates into u
             self.u.x.array[:] = start
         self.u.x.scatter_forward()
-        return SolveResult(ok, self.snes.getIterationNumber(), reason, list(self._norms))
+        return result
+
+    def check(self, iterations) -> tuple[float, float]:
+        """(‖R_free‖₂ / ‖R_D‖₂, ‖δ‖∞ / ‖u‖∞) at the current ``u``.
+
+        R is the residual assembled without Dirichlet conditions, R_D its
+        entries at the constrained DOFs (the reaction: the force that holds
+        them, nonzero unless u is stress-free), R_free the rest.  δ is the
+        simplified Newton correction J⁻¹ R(u) with the last Jacobian SNES
+        factorised (Deuflhard's test: the change the next Newton step would
+        make, so the error of u, where the last update is the error of the
+        iterate before; the Jacobian at u after 0 iterations).  Norms over the
+        owned DOFs of all ranks; a ratio with a zero denominator is 0 if its
+        numerator is 0, else inf, as is the correction if its solve fails.
+        """
+        r = self._r
+        with r.localForm() as local:
+            local.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(r, self.R)
+        r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        comm = self.u.function_space.mesh.comm
+        values = r.array_r
+        free, held = comm.allreduce(np.array([values[self._free] @ values[self._free],
+                                              values[~self._free] @ values[~self._free]]))
+        self._residual(self.snes, self.x, r)
+        if iterations == 0:
+            self._jacobian(self.snes, self.x, self.A, self.A)
+        ksp = self.snes.getKSP()
+        ksp.solve(r, self._dx)
+        correction = self._dx.norm(PETSc.NormType.NORM_INFINITY) if ksp.getConvergedReason() > 0 else math.inf
+        return (_ratio(math.sqrt(free), math.sqrt(held)),
+                _ratio(correction, self.x.norm(PETSc.NormType.NORM_INFINITY)))
+
+    def _check(self, result):
+        result.residual, result.update = self.check(result.iterations)
+        reported = _reason_name(self.snes.getConvergedReason())
+        if not result.residual <= self.residual_tolerance:
+            result.reason = "REFUSED_RESIDUAL"
+            result.message = (f"SNES reported {reported}, but the free-DOF residual is {result.residual:.3g} "
+                              f"of the reaction (tolerance {self.residual_tolerance:g})")
+        elif not result.update <= self.update_tolerance:
+            result.reason = "REFUSED_UPDATE"
+            result.message = (f"SNES reported {reported}, but a further Newton step would change u by "
+                              f"{result.update:.3g} of its largest value (tolerance {self.update_tolerance:g})")
+        result.converged = not result.message
 
     def destroy(self):
         self._cleanup()
-        for obj in (self.snes, self.A, self.b, self.x):
+        for obj in (self.snes, self.A, self.b, self.x, self._r, self._dx):
             obj.destroy()
+
+
+def _ratio(a, b):
+    return a / b if b > 0 else (0.0 if a == 0 else math.inf)
 
 
 @dataclass
 class Step:
+    """One load step (a failed attempt too), with its :class:`SolveResult`'s
+    reason, checked ratios and message."""
+
     load: float
     increment: float
     converged: bool
     iterations: int
-    reason: int
+    reason: str
     seconds: float
     residual_norms: list
+    residual: float
+    update: float
+    message: str
 
 
 def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3, max_increment=0.5,
@@ -219,8 +317,8 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
         if not res.converged and relax is not None and dt / 2 < min_increment:
             u.x.array[:] = saved
             res = relax(solver)
-        steps.append(Step(t + dt, dt, res.converged, res.iterations, res.reason,
-                          time.perf_counter() - tic, res.residual_norms))
+        steps.append(Step(t + dt, dt, res.converged, res.iterations, res.reason, time.perf_counter() - tic,
+                          res.residual_norms, res.residual, res.update, res.message))
         if report:
             report(steps[-1])
         if res.converged:
@@ -236,5 +334,5 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
                 set_load(t)
                 raise ConvergenceError(
                     f"load stepping stopped at load factor {t:.4g}: increment {dt:.3g} below the minimum "
-                    f"{min_increment:g} after {len(steps)} attempts (last SNES reason {res.reason})")
+                    f"{min_increment:g} after {len(steps)} attempts (last: {res.message or res.reason})")
     return steps

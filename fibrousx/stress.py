@@ -3,6 +3,8 @@
 P = ∂W/∂F (``ufl.diff``), σ = P Fᵀ / J (Eq. 3), A = ∂P/∂F.  Material
 parameters enter the forms as :class:`dolfinx.fem.Constant` (see
 :func:`with_constants`), so changing a parameter never recompiles a form.
+A problem measures stresses in units of the material's
+:func:`reference_modulus` (:class:`InUnits`).
 """
 
 from __future__ import annotations
@@ -26,6 +28,26 @@ def cauchy(material, kin):
 def first_elasticity(material, kin):
     """A_iJkL = ∂P_iJ/∂F_kL, the tangent that Newton's method uses."""
     return ufl.diff(first_piola(material, kin), kin.F)
+
+
+def reference_modulus(material) -> float:
+    """The stress unit of a material: its bulk Young's modulus E_b (every
+    material of :mod:`fibrousx.materials` has one; the fibre moduli are
+    multiples of it)."""
+    return material.E_b
+
+
+@dataclasses.dataclass(frozen=True)
+class InUnits:
+    """``material`` with its energy (so its stresses and tangents) measured in
+    units of ``modulus`` (a Constant, so a new modulus never recompiles a
+    form): W / modulus."""
+
+    material: object
+    modulus: object
+
+    def strain_energy(self, kin):
+        return self.material.strain_energy(kin) / self.modulus
 
 
 def with_constants(material, domain):

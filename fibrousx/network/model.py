@@ -13,6 +13,7 @@ ranks, so networks are solved on one process (:data:`MPI.COMM_SELF`).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -29,7 +30,7 @@ from fibrousx import compat
 from fibrousx.network import beam
 from fibrousx.network.graph import Network
 from fibrousx.network.sizing import NetworkError
-from fibrousx.solver import NewtonSolver, SolveResult, continuation
+from fibrousx.solver import NewtonSolver, continuation
 
 COMPONENTS = {"ux": 0, "uy": 1, "theta": 2}
 
@@ -236,11 +237,11 @@ class BeamModel:
             solver.snes.setTolerances(max_it=max_it)
             iterations += plain.iterations
             if plain.converged:
-                return SolveResult(True, iterations, plain.reason, plain.residual_norms)
+                return dataclasses.replace(plain, iterations=iterations)
         if res.converged:
             self.stabilised_steps += 1
             self.max_imbalance = max(self.max_imbalance, self.imbalance())
-        return SolveResult(res.converged, iterations, res.reason, res.residual_norms)
+        return dataclasses.replace(res, iterations=iterations)
 
     def imbalance(self) -> float:
         """Largest out-of-balance nodal force (or moment) at the free dofs,
