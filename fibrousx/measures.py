@@ -2,7 +2,10 @@
 aligned region and its reach X_t, the sensing distance X_c.
 
 Every function reads a converged problem and nothing else; results are the
-same on every rank (values are reduced over the communicator).
+same on every rank (values are reduced over the communicator) and in the
+problem's units (lengths in R, stresses in the reference modulus:
+:mod:`fibrousx.problem`); :func:`fibrousx.run.measure` returns them in the
+user's.
 """
 
 from __future__ import annotations

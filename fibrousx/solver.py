@@ -148,10 +148,11 @@ class NewtonSolver:
         self.A = dolfinx.fem.petsc.create_matrix(self.J)
         self.x = self.b.duplicate()
         self._r, self._dx = self.b.duplicate(), self.b.duplicate()  # for the check
-        self._free = np.ones(self.b.getLocalSize(), dtype=bool)  # owned DOFs without a Dirichlet condition
+        owned = self.b.getLocalSize()  # local DOF numbers: the owned ones first, then the ghosts
+        self._free = np.ones(owned, dtype=bool)  # owned DOFs without a Dirichlet condition
         for bc in bcs:
-            dofs, owned = bc.dof_indices()
-            self._free[dofs[:owned]] = False
+            dofs = bc.dof_indices()[0]
+            self._free[dofs[dofs < owned]] = False
         gdim = u.function_space.mesh.geometry.dim
         if gdim == 3:
             nullspace, self._modes = rigid_body_modes(u.function_space)
@@ -219,19 +220,21 @@ class NewtonSolver:
         return result
 
     def check(self, iterations) -> tuple[float, float]:
-        """(‖R_free‖₂ / ‖R_D‖₂, ‖δ‖∞ / ‖u‖∞) at the current ``u``.
+        """(‖R_free‖₂ / ‖R_D‖₂, ‖δ‖∞ / max(‖u‖∞, ‖g‖∞)) at the current ``u``.
 
         R is the residual assembled without Dirichlet conditions, R_D its
         entries at the constrained DOFs (the reaction: the force that holds
         them, nonzero unless u is stress-free), R_free the rest.  δ is the
         simplified Newton correction J⁻¹ R(u) with the last Jacobian SNES
-        factorised (Deuflhard's test: the change the next Newton step would
-        make, so the error of u, where the last update is the error of the
-        iterate before; the Jacobian at u after 0 iterations).  Norms over the
-        owned DOFs of all ranks; a ratio with a zero denominator is 0 if its
-        numerator is 0, else inf, as is the correction if its solve fails.
+        factorised (Deuflhard's test: the change a further Newton step would
+        make, an estimate of the error of u, where the last update estimates
+        the error of the iterate before; the Jacobian at u after 0
+        iterations); at the constrained DOFs it is g − u, so a state that
+        misses the Dirichlet data g fails it.  Norms over the owned DOFs of
+        all ranks; a ratio with a zero denominator is 0 if its numerator is 0,
+        else inf, as is the correction if its linear solve fails.
         """
-        r = self._r
+        r, dx = self._r, self._dx
         with r.localForm() as local:
             local.set(0.0)
         dolfinx.fem.petsc.assemble_vector(r, self.R)
@@ -240,27 +243,29 @@ class NewtonSolver:
         values = r.array_r
         free, held = comm.allreduce(np.array([values[self._free] @ values[self._free],
                                               values[~self._free] @ values[~self._free]]))
+        dx.set(0.0)
+        compat.set_bc(dx, self.bcs, None, 1.0)
+        scale = max(dx.norm(PETSc.NormType.NORM_INFINITY), self.x.norm(PETSc.NormType.NORM_INFINITY))
         self._residual(self.snes, self.x, r)
         if iterations == 0:
             self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
-        ksp.solve(r, self._dx)
-        correction = self._dx.norm(PETSc.NormType.NORM_INFINITY) if ksp.getConvergedReason() > 0 else math.inf
-        return (_ratio(math.sqrt(free), math.sqrt(held)),
-                _ratio(correction, self.x.norm(PETSc.NormType.NORM_INFINITY)))
+        ksp.solve(r, dx)
+        correction = dx.norm(PETSc.NormType.NORM_INFINITY) if ksp.getConvergedReason() > 0 else math.inf
+        return _ratio(math.sqrt(free), math.sqrt(held)), _ratio(correction, scale)
 
     def _check(self, result):
         result.residual, result.update = self.check(result.iterations)
-        reported = _reason_name(self.snes.getConvergedReason())
-        if not result.residual <= self.residual_tolerance:
-            result.reason = "REFUSED_RESIDUAL"
-            result.message = (f"SNES reported {reported}, but the free-DOF residual is {result.residual:.3g} "
-                              f"of the reaction (tolerance {self.residual_tolerance:g})")
-        elif not result.update <= self.update_tolerance:
-            result.reason = "REFUSED_UPDATE"
-            result.message = (f"SNES reported {reported}, but a further Newton step would change u by "
-                              f"{result.update:.3g} of its largest value (tolerance {self.update_tolerance:g})")
-        result.converged = not result.message
+        failed = [name for name, value, tolerance in (("residual", result.residual, self.residual_tolerance),
+                                                      ("update", result.update, self.update_tolerance))
+                  if not value <= tolerance]
+        if failed:
+            result.converged = False
+            result.reason = f"REFUSED_{failed[0].upper()}"
+            result.message = (f"SNES reported {_reason_name(self.snes.getConvergedReason())}, but the "
+                              f"{' and '.join(failed)} check{'s' if len(failed) > 1 else ''} failed: free-DOF residual {result.residual:.3g} of "
+                              f"the reaction (tolerance {self.residual_tolerance:g}), next Newton correction "
+                              f"{result.update:.3g} of the displacement (tolerance {self.update_tolerance:g})")
 
     def destroy(self):
         self._cleanup()
