@@ -215,23 +215,22 @@ class NewtonSolver:
             self.u.x.scatter_forward()
             self._check(result)
         if not result.converged:  # the residual callback wrote the iterates into u
-            self.u.x.array[:] = start
-        self.u.x.scatter_forward()
+            self.u.x.array[:] = start  # with its ghosts
         return result
 
     def check(self, iterations) -> tuple[float, float]:
         """(‖R_free‖₂ / ‖R_D‖₂, ‖δ‖∞ / max(‖u‖∞, ‖g‖∞)) at the current ``u``.
 
         R is the residual assembled without Dirichlet conditions, R_D its
-        entries at the constrained DOFs (the reaction: the force that holds
-        them, nonzero unless u is stress-free), R_free the rest.  δ is the
-        simplified Newton correction J⁻¹ R(u) with the last Jacobian SNES
-        factorised (Deuflhard's test: the change a further Newton step would
-        make, an estimate of the error of u, where the last update estimates
-        the error of the iterate before; the Jacobian at u after 0
-        iterations); at the constrained DOFs it is g − u, so a state that
-        misses the Dirichlet data g fails it.  Norms over the owned DOFs of
-        all ranks; a ratio with a zero denominator is 0 if its numerator is 0,
+        entries at the constrained DOFs (the reaction, the force that holds
+        them: nonzero unless u is stress-free), R_free the rest.  δ is the
+        simplified Newton correction J⁻¹ R(u) with the Jacobian SNES last
+        factorised (at u after 0 iterations), Deuflhard's error estimate of
+        u, where the last Newton update estimates the error of the iterate
+        before it (a linear problem solved in one step has a last update of
+        all of u, and no error).  At the constrained DOFs δ = g − u, so a state that
+        misses the Dirichlet data g fails.  Norms over the owned DOFs of all
+        ranks; a ratio with a zero denominator is 0 if its numerator is 0,
         else inf, as is the correction if its linear solve fails.
         """
         r, dx = self._r, self._dx
@@ -262,10 +261,11 @@ class NewtonSolver:
         if failed:
             result.converged = False
             result.reason = f"REFUSED_{failed[0].upper()}"
-            result.message = (f"SNES reported {_reason_name(self.snes.getConvergedReason())}, but the "
-                              f"{' and '.join(failed)} check{'s' if len(failed) > 1 else ''} failed: free-DOF residual {result.residual:.3g} of "
-                              f"the reaction (tolerance {self.residual_tolerance:g}), next Newton correction "
-                              f"{result.update:.3g} of the displacement (tolerance {self.update_tolerance:g})")
+            checks = " and ".join(failed) + (" checks" if len(failed) > 1 else " check")
+            result.message = (f"SNES reported {_reason_name(self.snes.getConvergedReason())}, but the {checks} "
+                              f"failed: free-DOF residual {result.residual:.3g} of the reaction (tolerance "
+                              f"{self.residual_tolerance:g}), next Newton correction {result.update:.3g} of the "
+                              f"displacement (tolerance {self.update_tolerance:g})")
 
     def destroy(self):
         self._cleanup()
