@@ -27,15 +27,14 @@ def form(f):
     return dolfinx.fem.form(f, jit_options=JIT_OPTIONS)
 
 
-
 def read_msh(path, comm, gdim):
     """(mesh, cell_tags, facet_tags) from a gmsh file, quietly.  DOLFINx 0.10
     renamed ``dolfinx.io.gmshio`` to ``dolfinx.io.gmsh`` and returns a MeshData."""
     import gmsh as gmsh_api
 
-    if VERSION >= (0, 10):
+    try:
         from dolfinx.io import gmsh as gmshio
-    else:
+    except ImportError:  # DOLFINx 0.9
         from dolfinx.io import gmshio
 
     if comm.rank == 0:
@@ -47,20 +46,31 @@ def read_msh(path, comm, gdim):
     finally:
         if comm.rank == 0:
             gmsh_api.finalize()
-    if VERSION >= (0, 10):
+    if hasattr(data, "mesh"):  # a MeshData
         return data.mesh, data.cell_tags, data.facet_tags
     return data
 
 
+def create_mesh(comm, cells, x, element):
+    """A mesh of ``cells`` (node indices) on the nodes ``x`` with the
+    coordinate element ``element``.  DOLFINx 0.10 swapped the positions of
+    ``x`` and ``e``; their names are the same in every version."""
+    import dolfinx.mesh
+
+    return dolfinx.mesh.create_mesh(comm, cells=cells, x=x, e=element)
+
+
 def set_bc(b, bcs, x0, alpha):
-    """b ← alpha (g − x0) at the Dirichlet dofs."""
+    """b ← alpha (g − x0) at the Dirichlet dofs (a flat list of ``bcs``: since
+    DOLFINx 0.10 a nested list means a blocked ``b``)."""
     import dolfinx.fem.petsc
 
     dolfinx.fem.petsc.set_bc(b, bcs, x0, alpha)
 
 
 def interpolation_points(V):
-    """Reference interpolation points of a function space's element."""
+    """Reference interpolation points of a function space's element (a method
+    up to DOLFINx 0.9, a property since 0.10)."""
     element = V.element
     return element.interpolation_points() if callable(element.interpolation_points) else element.interpolation_points
 

@@ -91,7 +91,7 @@ class BeamModel:
         self.element_size = h
         points, cells = subdivide(network, h, min_elements)
         coord = basix.ufl.element("Lagrange", "interval", 1, shape=(2,))
-        self.mesh = dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), points, ufl.Mesh(coord))
+        self.mesh = compat.create_mesh(comm, cells.astype(np.int64), points, ufl.Mesh(coord))
         self.V = dolfinx.fem.functionspace(self.mesh, ("Lagrange", 1, (3,)))
         self.w = dolfinx.fem.Function(self.V, name="displacement_rotation")
         # input cell order → DOLFINx cells; network node → block dof
