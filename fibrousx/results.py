@@ -14,7 +14,9 @@ import numpy as np
 
 
 def provenance() -> dict:
-    """Package, DOLFINx and Python versions, host and time."""
+    """Package, DOLFINx and Python versions, host and time; inside a Debian
+    root of stack/run also its suite and versions key (the hash of its
+    /etc/fibrousx-stack-versions)."""
     import fibrousx
 
     info = {"fibrousx": fibrousx.__version__, "python": platform.python_version(), "host": platform.node(),
@@ -25,6 +27,8 @@ def provenance() -> dict:
         info["dolfinx"] = dolfinx.__version__
     except ImportError:
         pass
+    if os.environ.get("FIBROUSX_STACK_KEY"):
+        info["stack"] = {"suite": os.environ.get("FIBROUSX_IN_STACK", ""), "key": os.environ["FIBROUSX_STACK_KEY"]}
     return info
 
 

@@ -34,3 +34,44 @@ def test_stack_root_has_every_listed_package():
                          capture_output=True, text=True)
     installed = {ln.split()[0] for ln in out.stdout.splitlines() if ln.endswith("install ok installed")}
     assert set(packages()) <= installed, set(packages()) - installed
+
+
+@pytest.mark.skipif(not os.environ.get("FIBROUSX_STACK_KEY"), reason="only inside a Debian root of stack/run")
+def test_results_record_the_roots_versions_key():
+    import hashlib
+
+    from fibrousx.results import provenance
+
+    listed = Path("/etc/fibrousx-stack-versions").read_bytes()
+    assert b"python3-dolfinx-real " in listed
+    assert provenance()["stack"] == {"suite": os.environ["FIBROUSX_IN_STACK"],
+                                     "key": hashlib.sha256(listed).hexdigest()[:12]}
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="stack/run builds Debian roots as root")
+def test_two_stack_runs_needing_the_same_root_build_it_once(tmp_path):
+    """The second waits for the first's build (a fake one: 3 s, one
+    package), then uses its root."""
+    import hashlib
+    import time
+
+    builds = tmp_path / "builds"
+    builder = tmp_path / "builder"
+    builder.write_text(f'#!/bin/sh\nset -e\necho "$1" >>{builds}\nsleep 3\nmkdir -p "$1/etc"\n'
+                       'echo "fake 1.0 all" >"$1/etc/fibrousx-stack-versions"\n')
+    builder.chmod(0o755)
+    env = {**os.environ, "FIBROUSX_STACK_CACHE": str(tmp_path / "cache"), "FIBROUSX_STACK_BUILDER": str(builder),
+           "FIBROUSX_DEBIAN_MIRROR": "http://127.0.0.1:9/debian"}  # unreachable: the archive is not checked
+    run = [str(TOP / "stack" / "run"), "--suite", "sid", "build"]
+    first = subprocess.Popen(run, env=env, stderr=subprocess.PIPE, text=True)
+    for _ in range(100):
+        if builds.exists():
+            break
+        time.sleep(0.1)
+    second = subprocess.Popen(run, env=env, stderr=subprocess.PIPE, text=True)
+    errs = [p.communicate(timeout=60)[1] for p in (first, second)]
+    assert [first.returncode, second.returncode] == [0, 0], errs
+    assert len(builds.read_text().splitlines()) == 1, errs
+    assert "waiting for it" in errs[1] and "building the Debian" not in errs[1], errs[1]
+    key = hashlib.sha256(b"fake 1.0 all\n").hexdigest()[:12]
+    assert all(f"versions key {key}" in e for e in errs), errs
