@@ -75,6 +75,13 @@ def interpolation_points(V):
     return element.interpolation_points() if callable(element.interpolation_points) else element.interpolation_points
 
 
+def geometry_dofmap(mesh):
+    """The geometry nodes of each cell (DOLFINx 0.11 deprecates
+    ``geometry.dofmap`` for ``geometry.dofmaps[0]``, which 0.9 lacks)."""
+    dofmaps = getattr(mesh.geometry, "dofmaps", None)
+    return mesh.geometry.dofmap if dofmaps is None else dofmaps[0]
+
+
 def create_vector(form):
     """A PETSc vector for a linear form (DOLFINx ≥ 0.10 takes its space)."""
     import inspect

@@ -33,11 +33,14 @@ SENSITIVE = {
                     "set_bc")
        for suffix in ("block", "nest")},
 }
-#: Attributes of DOLFINx/UFL objects that differ, whatever the object.
+#: Attributes of DOLFINx/UFL objects that differ (the end of an attribute
+#: chain: "geometry.dofmap" is ``<anything>.geometry.dofmap``).
 ATTRIBUTES = {
     "interpolation_points": "a method up to 0.9, a property since 0.10",
-    "cmap": "geometry.cmap deprecated in 0.11 (cmaps[0]), which 0.9 lacks",
-    "cmaps": "absent in 0.9",
+    "geometry.dofmap": "deprecated in 0.11 (dofmaps[0]), which 0.9 lacks",
+    "geometry.dofmaps": "absent in 0.9",
+    "geometry.cmap": "deprecated in 0.11 (cmaps[0]), which 0.9 lacks",
+    "geometry.cmaps": "absent in 0.9",
     "set_connectivity": "removed in 0.10",
     "set_index_map": "removed in 0.10",
     "geometric_dimension": "a method in the UFL of 0.9, a property in that of 0.11",
@@ -68,13 +71,17 @@ def version_sensitive_uses(source: str) -> set[tuple[int, str]]:
             for a in node.names:
                 aliases[a.asname or a.name] = f"{node.module}.{a.name}"
 
-    def dotted(node):
+    def chain(node):
         parts = []
         while isinstance(node, ast.Attribute):
             parts.append(node.attr)
             node = node.value
-        if isinstance(node, ast.Name) and node.id in aliases:
-            return ".".join([aliases[node.id], *reversed(parts)])
+        return node, parts[::-1]
+
+    def dotted(node):
+        base, parts = chain(node)
+        if isinstance(base, ast.Name) and base.id in aliases:
+            return ".".join([aliases[base.id], *parts])
         return None
 
     uses = set()
@@ -86,8 +93,9 @@ def version_sensitive_uses(source: str) -> set[tuple[int, str]]:
             names = [f"{node.module}.{a.name}" for a in node.names]
         elif isinstance(node, (ast.Attribute, ast.Name)):
             names = [dotted(node)]
-            if isinstance(node, ast.Attribute) and node.attr in ATTRIBUTES and names[0] != f"fibrousx.compat.{node.attr}":
-                uses.add((node.lineno, node.attr))
+            if isinstance(node, ast.Attribute) and not (names[0] or "").startswith("fibrousx.compat."):
+                parts = chain(node)[1]
+                uses.update((node.lineno, a) for a in ATTRIBUTES if parts[-len(a.split(".")):] == a.split("."))
         elif isinstance(node, ast.Call):
             func = dotted(node.func)
             uses.update((node.lineno, f"{func}({k.arg}=)") for k in node.keywords if f"{func}({k.arg}=)" in KEYWORDS)
@@ -107,6 +115,7 @@ def version_sensitive_uses(source: str) -> set[tuple[int, str]]:
     ("from dolfinx.fem.petsc import NonlinearProblem as P", "dolfinx.fem.petsc.NonlinearProblem"),
     ("import dolfinx.nls.petsc", "dolfinx.nls"),
     ("X = V.element.interpolation_points", "interpolation_points"),
+    ("cells = self.mesh.geometry.dofmap[:3]", "geometry.dofmap"),
     ("import dolfinx.fem.petsc\ndolfinx.fem.petsc.assemble_matrix(a, bcs, diagonal=1.0)",
      "dolfinx.fem.petsc.assemble_matrix(diagonal=)"),
 ])
@@ -119,6 +128,7 @@ def test_the_walker_finds_a_version_sensitive_call(snippet, expected):
     "import gmsh\ngmsh.model.mesh.generate(2)",  # the gmsh API, not dolfinx.io.gmsh
     "from fibrousx import compat\ncompat.create_mesh(comm, cells, x, e)\ncompat.interpolation_points(V)",
     "import dolfinx.fem\nF = dolfinx.fem.Form",
+    "cells = V.dofmap.list",  # a function space's dofmap is stable
 ])
 def test_the_walker_passes_stable_calls(snippet):
     assert version_sensitive_uses(snippet) == set()
@@ -128,7 +138,7 @@ def test_compat_is_where_the_sensitive_calls_are():
     found = {what for _, what in version_sensitive_uses((PACKAGE / "compat.py").read_text())}
     assert {"dolfinx.mesh.create_mesh", "dolfinx.io.gmsh", "dolfinx.io.gmshio", "dolfinx.fem.petsc.create_vector",
             "dolfinx.fem.petsc.set_bc", "dolfinx.fem.form", "dolfinx.fem.Expression",
-            "interpolation_points"} <= found
+            "interpolation_points", "geometry.dofmap"} <= found
 
 
 def test_no_version_sensitive_call_outside_compat():

@@ -273,7 +273,7 @@ class BeamModel:
 
     def cell_points(self, deformed=True) -> np.ndarray:
         """End points (cells, 2, 2) of every element, deformed or reference."""
-        x = self.mesh.geometry.x[:, :2][self.mesh.geometry.dofmap]
+        x = self.mesh.geometry.x[:, :2][compat.geometry_dofmap(self.mesh)]
         if deformed:
             x = x + self.w.x.array.reshape(-1, 3)[self.V.dofmap.list][..., :2]
         return x

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fibrousx import measures, sweep
+from fibrousx import compat, measures, sweep
 from fibrousx.case import Case
 from fibrousx.results import write_json
 from fibrousx.run import run as run_case
@@ -46,7 +46,7 @@ def aligned_field(problem):
     C, _ = measures.cell_states(problem)
     lam, _ = measures.principal_state(C)
     mesh = problem.mesh.mesh
-    return mesh.geometry.x[:, :2], mesh.geometry.dofmap[: len(lam), :3], lam[:, 0]
+    return mesh.geometry.x[:, :2], compat.geometry_dofmap(mesh)[: len(lam), :3], lam[:, 0]
 
 
 def aligned_contours(out, panels, path, extent=L):

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fibrousx import measures
+from fibrousx import compat, measures
 from fibrousx.case import Case
 from fibrousx.results import write_json
 from fibrousx.run import run as run_case
@@ -66,7 +66,7 @@ def _strain_field(problem):
     C, mid = measures.cell_states(problem)
     lam, N = measures.principal_state(C)
     mesh = problem.mesh.mesh
-    return mesh.geometry.x[:, :2], mesh.geometry.dofmap[: len(lam), :3], lam[:, 0] - 1, mid, N[:, :2]
+    return mesh.geometry.x[:, :2], compat.geometry_dofmap(mesh)[: len(lam), :3], lam[:, 0] - 1, mid, N[:, :2]
 
 
 def surface_field(problem, nx=97, ny=49):
