@@ -90,7 +90,7 @@ class BeamModel:
         self.element_size = h
         points, cells = subdivide(network, h, min_elements)
         coord = basix.ufl.element("Lagrange", "interval", 1, shape=(2,))
-        self.mesh = dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), points, ufl.Mesh(coord))
+        self.mesh = compat.create_mesh(comm, cells.astype(np.int64), points, ufl.Mesh(coord))
         self.V = dolfinx.fem.functionspace(self.mesh, ("Lagrange", 1, (3,)))
         self.w = dolfinx.fem.Function(self.V, name="displacement_rotation")
         # input cell order → DOLFINx cells; network node → block dof
@@ -272,7 +272,7 @@ class BeamModel:
 
     def cell_points(self, deformed=True) -> np.ndarray:
         """End points (cells, 2, 2) of every element, deformed or reference."""
-        x = self.mesh.geometry.x[:, :2][self.mesh.geometry.dofmap]
+        x = self.mesh.geometry.x[:, :2][compat.geometry_dofmap(self.mesh)]
         if deformed:
             x = x + self.w.x.array.reshape(-1, 3)[self.V.dofmap.list][..., :2]
         return x
