@@ -1,11 +1,28 @@
-"""The ``fibrousx`` command: a thin layer over the Python API."""
+"""The ``fibrousx`` command: a thin layer over the Python API.
+
+Exit codes (:mod:`fibrousx.errors`): 0 done; 1 a computation failed (a run
+whose load stepping stopped, a sweep, study or report with failed cases),
+after writing what it has; 2 bad input, with one sentence
+``fibrousx: error: ...``; 3 a bug, with a short message naming the log file
+that holds the traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
+import os
+import signal
 import sys
+import tempfile
+import time
+import traceback
 from pathlib import Path
+
+from fibrousx.errors import EXIT_FAILED, EXIT_INTERNAL, EXIT_USER, UserError
+
+log = logging.getLogger(__name__)
 
 REPRODUCIBLE = ("fig1", "networks", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
 
@@ -77,39 +94,33 @@ def cmd_fit(args):
 
 
 def cmd_run(args):
-    from fibrousx.case import Case, CaseError
-    from fibrousx.run import run
+    from fibrousx.case import Case
+    from fibrousx.run import case_folder, run
 
-    try:
-        case = Case.load(args.case)
-    except CaseError as exc:
-        raise SystemExit(f"fibrousx run: {args.case}: {exc}") from None
-    out = Path(args.out) if args.out else Path("output") / case.name
-    try:
-        results = run(case, out, fields=not args.no_fields)
-    except Exception as exc:  # recorded in results.json by run()
-        raise SystemExit(f"fibrousx run: {case.name} failed: {type(exc).__name__}: {exc} "
-                         f"(see {out / 'results.json'})") from None
+    case = Case.load(args.case)
+    out = Path(args.out) if args.out else case_folder("output", case.name)
+    results = run(case, out, fields=not args.no_fields)
     if results["status"] != "converged":
-        raise SystemExit(f"fibrousx run: {case.name} failed: {results.get('error')} (see {out / 'results.json'})")
-    print(f"wrote {out}")
+        _say(f"fibrousx: failed: {case.name}: {results.get('error')} (see {out / 'results.json'})")
+        return EXIT_FAILED
+    log.info("wrote %s", out)
 
 
 def cmd_sweep(args):
     from fibrousx import sweep
-    from fibrousx.case import CaseError
+    from fibrousx.run import case_folder
 
-    try:
-        study = sweep.load(args.study, quick=args.quick)
-        settings = study.get("sweep", {})
-        rows = sweep.run(study, Path(args.out) if args.out else Path("output") / study["name"],
-                         workers=args.workers or settings.get("workers", 2),
-                         ranks_per_case=args.ranks_per_case or settings.get("ranks_per_case", 1),
-                         fields=args.fields)
-    except CaseError as exc:
-        raise SystemExit(f"fibrousx sweep: {args.study}: {exc}") from None
+    study = sweep.load(args.study, quick=args.quick)
+    settings = study.get("sweep", {})
+    out = Path(args.out) if args.out else case_folder("output", study["name"])
+    rows = sweep.run(study, out, workers=args.workers or settings.get("workers", 2),
+                     ranks_per_case=args.ranks_per_case or settings.get("ranks_per_case", 1), fields=args.fields)
     failed = [r["case"] for r in rows if r["status"] != "converged"]
-    print(f"{len(rows) - len(failed)} of {len(rows)} cases converged" + (f"; failed: {', '.join(failed)}" if failed else ""))
+    log.info("%d of %d cases converged; wrote %s", len(rows) - len(failed), len(rows), out / "table.csv")
+    if failed:
+        _say(f"fibrousx: failed: {len(failed)} of {len(rows)} cases of {study['name']} failed: {', '.join(failed)} "
+             f"(errors in {out / 'table.csv'})")
+        return EXIT_FAILED
 
 
 def cmd_reproduce(args):
@@ -118,15 +129,21 @@ def cmd_reproduce(args):
     targets = REPRODUCIBLE if args.target in ("all", "main") else (args.target,)
     if args.target == "main":  # the README's main job: every figure, quick
         args.quick = True
+    failed = {}
     for target in targets:
         out = Path(args.out) / target
         summary = importlib.import_module(f"fibrousx.studies.{target}").run(out, quick=args.quick)
-        print(f"{target}: wrote {out}")
-        print(json.dumps(summary, indent=1, default=str)[:2000])
+        log.info("%s: wrote %s\n%s", target, out, json.dumps(summary, indent=1, default=str)[:2000])
+        failed.update({f"{target}: {case}": error for case, error in summary.get("failed", {}).items()})
     if args.target in ("all", "main"):
-        from fibrousx import report
+        return cmd_report(argparse.Namespace(dir=args.out))
+    if failed:
+        _say(f"fibrousx: failed: {len(failed)} case(s) failed: {_listing(failed)}")
+        return EXIT_FAILED
 
-        print(f"report: wrote {report.write(args.out)} and report.html")
+
+def _listing(failed: dict) -> str:
+    return "; ".join(f"{name} ({error})" for name, error in failed.items())
 
 
 def _network_section(args):
@@ -222,10 +239,11 @@ def _network_test(net, mode, args, thickness, out):
 def cmd_report(args):
     from fibrousx import report
 
-    try:
-        print(f"wrote {report.write(args.dir)}")
-    except FileNotFoundError as exc:
-        raise SystemExit(f"fibrousx report: {exc}") from None
+    path, failed = report.write(args.dir)
+    log.info("wrote %s and %s", path, path.with_suffix(".html"))
+    if failed:
+        _say(f"fibrousx: failed: the report shows {len(failed)} failed case(s): {_listing(failed)}")
+        return EXIT_FAILED
 
 
 def build_parser():
@@ -305,12 +323,82 @@ def build_parser():
     return p
 
 
+class _Brief(logging.Formatter):
+    """Terminal lines: time, rank (other than 0) and message, no traceback."""
+
+    def format(self, record):
+        return f"{self.formatTime(record, '%H:%M:%S')} {getattr(record, 'rank', '')}{record.getMessage()}"
+
+
+def _say(message):
+    """A final sentence on stderr, once (rank 0; every rank has agreed on it)."""
+    from mpi4py import MPI
+
+    if MPI.COMM_WORLD.rank == 0:
+        print(message, file=sys.stderr, flush=True)
+
+
+def _traceback_file(exc) -> Path:
+    """Where the traceback of an internal error is: the run's log, or a file
+    of its own under $XDG_CACHE_HOME/fibrousx."""
+    from mpi4py import MPI
+
+    if getattr(exc, "log_file", None):
+        return exc.log_file
+    name = f"error-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}-rank{MPI.COMM_WORLD.rank}.log"
+    text = f"fibrousx {' '.join(sys.argv[1:])}\n{traceback.format_exc()}"
+    for folder in (Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "fibrousx",
+                   Path(tempfile.gettempdir())):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / name).write_text(text)
+            return folder / name
+        except OSError:
+            continue
+    return Path("(nowhere: no writable cache folder)")
+
+
+def _terminate(signum, frame):
+    """SIGTERM ends the command as Ctrl-C does: runs clean up, earlier results stay."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv=None):
-    from fibrousx.solver import take_petsc_options
+    from mpi4py import MPI
+
+    from fibrousx.run import RankFilter
+    from fibrousx.solver import ConvergenceError, take_petsc_options
 
     args = build_parser().parse_args(take_petsc_options(sys.argv[1:] if argv is None else list(argv)))
-    args.func(args)
-    return 0
+    terminal = logging.StreamHandler(sys.stdout)
+    terminal.setLevel(logging.INFO)
+    terminal.addFilter(RankFilter(MPI.COMM_WORLD))
+    terminal.setFormatter(_Brief())
+    logging.getLogger("fibrousx").addHandler(terminal)
+    logging.getLogger("fibrousx").setLevel(logging.INFO)
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return args.func(args) or 0
+    except UserError as exc:  # raised alike on every rank (input is read by all, run/sweep agree on the rest)
+        _say(f"fibrousx: error: {exc}")
+        return EXIT_USER
+    except ConvergenceError as exc:  # SNES reasons are collective: the same on every rank
+        _say(f"fibrousx: failed: {exc}")
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        _say("fibrousx: interrupted")
+        return 128 + signal.SIGINT
+    except Exception as exc:  # a bug
+        path = _traceback_file(exc)
+        agreed = MPI.COMM_WORLD.size == 1 or getattr(exc, "agreed", False)
+        if not agreed or MPI.COMM_WORLD.rank == 0:
+            print(f"fibrousx: internal error (a bug), {type(exc).__name__}: {exc}; the traceback is in {path}",
+                  file=sys.stderr, flush=True)
+        if not agreed:  # the safety net: other ranks may wait in a collective
+            MPI.COMM_WORLD.Abort(EXIT_INTERNAL)
+        return EXIT_INTERNAL
+    finally:
+        logging.getLogger("fibrousx").removeHandler(terminal)
 
 
 if __name__ == "__main__":

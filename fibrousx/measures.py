@@ -17,6 +17,7 @@ from mpi4py import MPI
 
 from fibrousx import compat
 from fibrousx.kinematics import Kinematics, deformation_gradient
+from fibrousx.results import censored
 from fibrousx.stress import first_piola
 
 
@@ -211,14 +212,17 @@ def long_axis_reach(problem, lambda_c, samples=2000):
 
 
 def sensing_distance(X, u, level=0.1):
-    """X_c where the profile u(X)/u(X[0]) first falls to ``level`` (NOTES 11);
-    nan if it never does within X."""
+    """X_c where the profile u(X)/u(X[0]) first falls to ``level`` (NOTES 11).
+    A profile that stays above ``level`` out to the last point was measured
+    to reach beyond it: the censored value ``{"bound": ">", "value": X[-1]}``
+    (:func:`fibrousx.results.censored`).  None where u(X[0]) = 0 (no
+    displacement at the cell edge along this line: X_c is undefined)."""
     u = np.asarray(u)
     if abs(u[0]) <= 1e-12 * np.abs(u).max(initial=0.0) or u[0] == 0:
-        return math.nan  # no displacement at the cell edge along this line
+        return None
     ratio = u / u[0]
     below = np.flatnonzero(ratio <= level)
     if len(below) == 0:
-        return math.nan
+        return censored(X[-1])
     i = below[0]
     return float(np.interp(level, [ratio[i], ratio[i - 1]], [X[i], X[i - 1]]))

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fibrousx.errors import UserError
+
 
 def provenance() -> dict:
     """Package, DOLFINx and Python versions, host and time."""
@@ -67,3 +69,45 @@ def read_document(path, parse, error):
         raise error(f"{path}: no such file") from None
     except ValueError as exc:  # JSONDecodeError, TOMLDecodeError
         raise error(f"{path}: cannot be read ({exc})") from None
+
+
+class UnreadableResults(UserError):
+    """A results file that is truncated, corrupt or not a JSON object."""
+
+
+def read_results(path, error=UnreadableResults) -> dict:
+    """The JSON object in ``path``; a missing, unreadable or truncated file,
+    or one that holds no object, raises ``error`` naming the file."""
+    try:
+        data = read_document(path, json.loads, error)
+    except OSError as exc:  # a folder, no permission
+        raise error(f"{path}: cannot be read ({exc.strerror})") from None
+    if not isinstance(data, dict):
+        raise error(f"{path}: holds no results (not a JSON object)")
+    return data
+
+
+def read_status(folder) -> dict | None:
+    """The results.json of a run folder; None if there is none yet."""
+    path = Path(folder) / "results.json"
+    return read_results(path) if path.exists() else None
+
+
+def censored(value: float, bound: str = ">") -> dict:
+    """A measure known only to lie beyond ``value`` (e.g. a profile that stays
+    above its level out to the boundary): ``{"bound": ">", "value": value}``."""
+    return {"bound": bound, "value": float(value)}
+
+
+def is_censored(value) -> bool:
+    return isinstance(value, dict) and set(value) == {"bound", "value"}
+
+
+def failure(case: str, error: str) -> dict:
+    """What a study records in place of the measures of a case that failed:
+    ``{"failed": case, "error": error}``."""
+    return {"failed": case, "error": error}
+
+
+def is_failure(value) -> bool:
+    return isinstance(value, dict) and set(value) == {"failed", "error"}

@@ -6,12 +6,26 @@ converged run ParaView files (VTX): ``displacement.bp`` and ``cells.bp``
 (principal stretches, largest stretch, fibre direction, aligned indicator,
 Cauchy stress, per cell).  A run that fails writes results.json with
 ``"status": "failed"`` and the error, and no fields.
+
+A run works in a hidden folder beside its output folder and replaces the
+output folder only when it ends: an interrupted run (Ctrl-C, SIGTERM)
+leaves the earlier results as they were, and a failed run moves earlier
+converged results aside to ``<out>.previous`` (and says so), so results.json,
+run.log and the fields in a folder always come from the same run.
+
+Under MPI an error that one rank raises where the others could carry on
+(the output folder, a callback, writing the results) is agreed on by every
+rank (:func:`agree`) before the next collective operation.
 """
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import math
+import os
 import shutil
+import tempfile
 import time
 import traceback
 from pathlib import Path
@@ -20,35 +34,136 @@ import numpy as np
 from mpi4py import MPI
 
 from fibrousx import measures
+from fibrousx.errors import UserError
 from fibrousx.problem import CellProblem
-from fibrousx.results import write_json
+from fibrousx.results import read_status, write_json
 from fibrousx.solver import ConvergenceError
 
+log = logging.getLogger(__name__)
 
-class Log:
-    """Progress to the terminal (rank 0) and to run.log."""
 
-    def __init__(self, path, comm, quiet=False):
-        self.comm, self.quiet = comm, quiet
-        self.fh = open(path, "a") if comm.rank == 0 else None
+class RankFilter(logging.Filter):
+    """Progress from rank 0 only, warnings and errors from every rank; a
+    record from another rank is prefixed with its rank."""
 
-    def __call__(self, msg):
-        if self.comm.rank == 0:
-            line = f"{time.strftime('%H:%M:%S')} {msg}"
-            self.fh.write(line + "\n")
-            self.fh.flush()
-            if not self.quiet:
-                print(line, flush=True)
+    def __init__(self, comm):
+        super().__init__()
+        self.rank = comm.rank
 
-    def close(self):
-        if self.fh:
-            self.fh.close()
+    def filter(self, record):
+        record.rank = "" if self.rank == 0 else f"[rank {self.rank}] "
+        return self.rank == 0 or record.levelno >= logging.WARNING
+
+
+@contextlib.contextmanager
+def log_file(path, comm):
+    """Every record of the ``fibrousx`` loggers (DEBUG and up) into ``path``
+    while the block runs, through :class:`RankFilter` (ranks other than 0
+    open the file only if they have something to say)."""
+    handler = logging.FileHandler(path, delay=comm.rank != 0)
+    handler.setLevel(logging.DEBUG)
+    handler.addFilter(RankFilter(comm))
+    handler.setFormatter(logging.Formatter("%(asctime)s %(rank)s%(message)s", "%H:%M:%S"))
+    package = logging.getLogger("fibrousx")
+    package.setLevel(logging.DEBUG)
+    package.addHandler(handler)
+    try:
+        yield
+    finally:
+        package.removeHandler(handler)
+        handler.close()
+
+
+class PeerError(RuntimeError):
+    """Raised on every rank that did not fail when another rank did."""
+
+
+def agree(comm, action, root_only=False):
+    """``action()`` on every rank (or on rank 0 alone, its result broadcast,
+    with ``root_only``); if it raised on any rank, every rank raises — the
+    failing ranks their own error, the others the first one's: a
+    :class:`UserError` as such, anything else as :class:`PeerError`.  The
+    errors raised are marked ``agreed`` (no rank is left in a collective)."""
+    result, error = None, None
+    if not root_only or comm.rank == 0:
+        try:
+            result = action()
+        except Exception as exc:  # re-raised below, on every rank
+            error = exc
+    errors = comm.allgather(None if error is None else (type(error).__name__, str(error),
+                                                         isinstance(error, UserError)))
+    failed = [(rank, e) for rank, e in enumerate(errors) if e is not None]
+    if failed:
+        if error is None:
+            rank, (kind, message, user) = failed[0]
+            error = UserError(message) if user else PeerError(f"rank {rank} failed: {kind}: {message}")
+        error.agreed = True
+        raise error
+    return comm.bcast(result, root=0) if root_only else result
+
+
+def case_folder(root, name) -> Path:
+    """``root/name``, the folder of the case ``name`` inside ``root``; refused
+    unless ``name`` is a single folder name (nothing is written outside
+    ``root``, and no two names share a folder)."""
+    root = Path(root)
+    if not isinstance(name, str) or name in ("", ".", "..") or (root / name).resolve().parent != root.resolve():
+        raise UserError(f"case name {name!r} is not a folder name inside {root} "
+                        "(empty, '.', '..', '/' and absolute names are refused)")
+    return root / name
+
+
+def is_run_folder(path: Path) -> bool:
+    """Whether ``path`` holds a run's output (or nothing), so that a run may
+    replace it."""
+    return not any(path.iterdir()) or (path / "results.json").exists() or (path / "run.log").exists()
+
+
+def prepare(out: Path) -> Path:
+    """Check the output folder ``out`` and create the working folder beside it."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"output folder {out} is a file")
+    if out.is_dir() and not is_run_folder(out):
+        raise UserError(f"output folder {out} holds files that are not a fibrousx run; "
+                        "give a new or empty folder, or an earlier run's")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        return Path(tempfile.mkdtemp(prefix=f".{out.name}.running-", dir=out.parent))
+    except OSError as exc:
+        raise UserError(f"cannot create the output folder {out}: {exc.strerror}") from None
+
+
+def install(work: Path, out: Path, converged: bool):
+    """Replace ``out`` by the finished working folder ``work``; if the new run
+    failed, earlier converged results move to ``<out>.previous``."""
+    if out.exists():
+        if not converged and (read_status(out) or {}).get("status") == "converged":
+            previous = out.with_name(out.name + ".previous")
+            shutil.rmtree(previous, ignore_errors=True)
+            out.rename(previous)
+            log.warning("the earlier converged results of %s are kept in %s", out, previous)
+        else:
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+            out.rename(old / out.name)
+            shutil.rmtree(old)
+    os.chmod(work, 0o755)
+    work.rename(out)
+
+
+def record(out: Path, results: dict):
+    """Replace ``out`` by a folder holding only ``results`` (for a case whose
+    process ended before it wrote them)."""
+    work = prepare(out)
+    write_json(work / "results.json", results)
+    install(work, out, results["status"] == "converged")
 
 
 def measure(case, problem) -> dict:
     """All measures of a converged state (NOTES 10–12), normalised by R:
     profiles u/u0 along the geometry's profile lines and their sensing
-    distances X_c (the first line's is ``X_c_over_R``), F(X) for spheres,
+    distances X_c (the first line's is ``X_c_over_R``; censored where the
+    profile stays above the level out to the boundary, see
+    :func:`fibrousx.measures.sensing_distance`), F(X) for spheres,
     the aligned region's reach X_t."""
     geo = problem.geometry
     out = {}
@@ -56,7 +171,7 @@ def measure(case, problem) -> dict:
         X, u = measures.line_profile(problem, name)
         out[f"profile_{name}"] = {"X_over_R": X / geo.R, "u": u,  # u/u0 only where u0 ≠ 0 (β = 1 equator)
                                   "u_over_u0": u / u[0] if u[0] != 0 else None}
-        out[f"X_c_over_R_{name}"] = measures.sensing_distance(X, u) / geo.R
+        out[f"X_c_over_R_{name}"] = measures.sensing_distance(X / geo.R, u)
         if i == 0:
             out["X_c_over_R"] = out[f"X_c_over_R_{name}"]
     if getattr(geo, "a", None) is not None and geo.a == geo.b:
@@ -113,55 +228,73 @@ def write_fields(problem, out: Path, lambda_c):
 
 def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=None) -> dict:
     """Solve ``case`` and write its results into ``out``; returns the results.
-    ``on_converged(problem, results)`` may post-process the converged state."""
+    ``on_converged(problem, results)`` may post-process the converged state.
+    Progress goes to the ``fibrousx.run`` logger (DEBUG if ``quiet``, else
+    INFO) and to ``out/run.log``.  A failed load stepping returns
+    ``"status": "failed"``; any other error is raised after it is recorded
+    (with its traceback, which ``exc.log_file`` locates)."""
     out = Path(out)
-    if comm.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        for stale in ("displacement.bp", "cells.bp"):  # a rerun never leaves old fields beside new results
-            shutil.rmtree(out / stale, ignore_errors=True)
-    comm.barrier()
-    log = Log(out / "run.log", comm, quiet)
+    work = agree(comm, lambda: prepare(out), root_only=True)
+    progress = logging.DEBUG if quiet else logging.INFO
     results = {"case": case.parameters(), "case_hash": case.hash(), "status": "running", "steps": []}
     problem = None
     tic = time.perf_counter()
-    try:
-        log(f"[{case.name}] meshing and setting up")
-        problem = CellProblem(case.geometry, case.material, case.contraction, degree=case.degree,
-                              boundaries=case.boundaries, comm=comm, petsc_options=case.petsc_options)
-        results["mesh"] = problem.mesh.statistics()
-        results["dofs"] = problem.dofs()
-        log(f"[{case.name}] {results['dofs']} dofs, {results['mesh']['cells']} cells, {comm.size} rank(s)")
 
-        def report(step):
-            results["steps"].append(step.__dict__)
-            state = "converged" if step.converged else f"diverged (SNES reason {step.reason}), cutting back"
-            bar = "#" * int(20 * step.load) if step.converged else ""
-            log(f"[{case.name}] [{bar:<20s}] load {step.load:6.3f} (increment {step.increment:.3g}): {state} "
-                f"in {step.iterations} Newton iterations, {step.seconds:.2f} s")
-
-        problem.solve(report=report, **case.stepping)
-        results["measures"] = measure(case, problem)
-        if fields:
-            write_fields(problem, out, case.lambda_c)
-        if on_converged:
-            on_converged(problem, results)
-        results["status"] = "converged"
-        m = results["measures"]
-        summary = {k: v for k, v in m.items() if isinstance(v, float) and not math.isnan(v)}
-        log(f"[{case.name}] done: {', '.join(f'{k} = {v:.4g}' for k, v in summary.items())}")
-    except ConvergenceError as exc:
-        results.update(status="failed", error=str(exc))
-        log(f"[{case.name}] FAILED: {exc}")
-    except Exception as exc:
-        results.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
-        log(f"[{case.name}] FAILED: {type(exc).__name__}: {exc}")
-        raise
-    finally:
+    def finish():  # every rank reaches it
         if problem is not None:
             problem.solver.destroy()
         results["seconds"] = time.perf_counter() - tic
         results["newton_iterations"] = sum(s["iterations"] for s in results["steps"])
-        if comm.rank == 0:
-            write_json(out / "results.json", results)
-        log.close()
+
+        def store():
+            write_json(work / "results.json", results)
+            install(work, out, results["status"] == "converged")
+
+        agree(comm, store, root_only=True)
+
+    with log_file(work / "run.log", comm):
+        try:
+            log.log(progress, "[%s] meshing and setting up", case.name)
+            problem = CellProblem(case.geometry, case.material, case.contraction, degree=case.degree,
+                                  boundaries=case.boundaries, comm=comm, petsc_options=case.petsc_options)
+            results["mesh"] = problem.mesh.statistics()
+            results["dofs"] = problem.dofs()
+            log.log(progress, "[%s] %d dofs, %d cells, %d rank(s)", case.name, results["dofs"],
+                    results["mesh"]["cells"], comm.size)
+
+            def report(step):
+                results["steps"].append(step.__dict__)
+                state = "converged" if step.converged else f"diverged (SNES reason {step.reason}), cutting back"
+                bar = "#" * int(20 * step.load) if step.converged else ""
+                log.log(progress, "[%s] [%-20s] load %6.3f (increment %.3g): %s in %d Newton iterations, %.2f s",
+                        case.name, bar, step.load, step.increment, state, step.iterations, step.seconds)
+
+            problem.solve(report=report, **case.stepping)
+            results["measures"] = measure(case, problem)
+            if fields:
+                write_fields(problem, work, case.lambda_c)
+            if on_converged:
+                agree(comm, lambda: on_converged(problem, results))
+            results["status"] = "converged"
+            m = results["measures"]
+            summary = {k: v for k, v in m.items() if isinstance(v, float) and not math.isnan(v)}
+            log.log(progress, "[%s] done: %s", case.name, ", ".join(f"{k} = {v:.4g}" for k, v in summary.items()))
+        except ConvergenceError as exc:  # the same on every rank: SNES reasons are collective
+            results.update(status="failed", error=str(exc))
+            log.error("[%s] FAILED: %s", case.name, exc)
+        except Exception as exc:
+            log.exception("[%s] FAILED: %s: %s", case.name, type(exc).__name__, exc)
+            if comm.size > 1 and not getattr(exc, "agreed", False):  # the other ranks may be in a collective
+                exc.log_file = work / "run.log"
+                raise
+            results.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+            exc.log_file = out / "run.log"
+            finish()
+            raise
+        except BaseException:  # Ctrl-C, SIGTERM (SystemExit): nothing replaces the earlier results
+            log.warning("[%s] interrupted; %s is left as it was", case.name, out)
+            if comm.rank == 0:
+                shutil.rmtree(work, ignore_errors=True)
+            raise
+        finish()
     return results

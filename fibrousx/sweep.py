@@ -11,23 +11,35 @@ overrides of dotted case keys::
     "loading.beta" = [0.0, 1.0]
 
 and/or ``[[cases]]`` tables of overrides (each combined with every grid
-point), and a ``[quick]`` table of overrides for ``--quick``.  Each case runs in ``OUT/<case>/``;
-a case whose results.json holds a final result (converged or failed) for
-the same parameters (case hash) is skipped, so an interrupted sweep resumes
-where it stopped (results are written atomically) and a changed case reruns.  A failed case is recorded with its error and the sweep goes
-on.  Cases run in ``workers`` separate processes (``fibrousx run``), or,
-under ``mpirun -n N``, on sub-communicators of ``ranks_per_case`` ranks.
-``OUT/table.csv`` has one row per case: parameters, measures, status, time.
+point), and a ``[quick]`` table of overrides for ``--quick``.  Each case runs in ``OUT/<case>/`` (a case name is one
+folder name: two cases never share a folder and none is written outside
+OUT); a case whose results.json holds a final result (converged or failed)
+for the same parameters (case hash) is skipped, so an interrupted sweep
+resumes where it stopped (see :func:`fibrousx.run.run`: a case folder is
+replaced only when its run ends) and a changed case reruns; an unreadable
+results.json is reported and its case rerun.  A failed case is recorded
+with its error and the sweep goes on.  Cases run in ``workers`` separate
+processes (``fibrousx run``, which end with the sweep's process), or, under
+``mpirun -n N``, on sub-communicators of ``ranks_per_case`` ranks.  A lock
+file ``OUT/.lock`` keeps a second sweep out of the same folder.
+``OUT/table.csv`` has one row per case: parameters, measures, status, time;
+``OUT/sweep.log`` the sweep's progress and errors.
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import csv
+import ctypes
+import fcntl
 import io
 import itertools
 import json
+import logging
 import math
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -35,7 +47,11 @@ import tomllib
 from pathlib import Path
 
 from fibrousx.case import Case, CaseError
-from fibrousx.results import atomic_write_text, read_document, write_json
+from fibrousx.errors import UserError
+from fibrousx.results import UnreadableResults, atomic_write_text, is_censored, read_document, read_status
+from fibrousx.run import agree, case_folder, log_file, record
+
+log = logging.getLogger(__name__)
 
 
 def _set(d, dotted, value):
@@ -79,8 +95,10 @@ def expand(study: dict) -> list[tuple[str, dict, dict]]:
             Case.from_dict(d)  # validate every case before anything runs
             out.append((name, overrides, d))
     names = [n for n, _, _ in out]
-    if len(set(names)) != len(names):
-        raise CaseError("study: two cases have the same name; give each entry of [[cases]] a name")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise CaseError(f"study: more than one case is named {', '.join(map(repr, twice))}; "
+                        "give each entry of [[cases]] its own name")
     return out
 
 
@@ -105,12 +123,12 @@ def load(path, quick=False) -> dict:
 
 
 def _status(case_dir: Path):
-    f = case_dir / "results.json"
-    if not f.exists():
-        return None
+    """The case's results, or None if it has none or they cannot be read
+    (said, so that the case is run again)."""
     try:
-        return json.loads(f.read_text())
-    except json.JSONDecodeError:
+        return read_status(case_dir)
+    except UnreadableResults as exc:
+        log.warning("%s; the case is run again", exc)
         return None
 
 
@@ -120,12 +138,21 @@ def _finished(case_dir: Path, d: dict) -> bool:
     return bool(res) and res.get("status") in ("converged", "failed") and res.get("case_hash") == Case.from_dict(d).hash()
 
 
+def _cell(value):
+    """A scalar measure for table.csv: '>10' for a censored value, empty for a missing one."""
+    if is_censored(value):
+        return f"{value['bound']}{value['value']:g}"
+    if isinstance(value, float) and math.isnan(value):
+        return ""
+    return value
+
+
 def _row(name, overrides, res):
     m = res.get("measures", {}) if res else {}
     row = {"case": name, **overrides}
     for k, v in m.items():  # the scalar measures (profiles stay in results.json)
-        if isinstance(v, (int, float)):
-            row[k] = "" if isinstance(v, float) and math.isnan(v) else v
+        if isinstance(v, (int, float)) or v is None or is_censored(v):
+            row[k] = "" if v is None else _cell(v)
     row.update(status=res.get("status", "missing") if res else "missing",
                seconds=round(res.get("seconds", 0.0), 2) if res else "",
                newton_iterations=res.get("newton_iterations", "") if res else "",
@@ -148,10 +175,36 @@ def write_table(out: Path, cases, results):
 def _progress(i, n, name, res, t0):
     status = res.get("status", "?") if res else "missing"
     m = res.get("measures", {}) if res else {}
-    bits = ", ".join(f"{k} = {m[k]:.3g}" for k in ("X_t_over_R", "X_c_over_R") if isinstance(m.get(k), float))
+    bits = ", ".join(f"{k} = {_cell(m[k])}" for k in ("X_t_over_R", "X_c_over_R") if k in m and m[k] is not None)
     bar = "#" * int(20 * i / n)
-    print(f"[{bar:<20s}] {i}/{n} {name}: {status}{', ' + bits if bits else ''} "
-          f"({time.perf_counter() - t0:.0f} s elapsed)", flush=True)
+    log.info("[%-20s] %d/%d %s: %s%s (%.0f s elapsed)", bar, i, n, name, status, ", " + bits if bits else "",
+             time.perf_counter() - t0)
+
+
+@contextlib.contextmanager
+def _locked(out: Path):
+    """Hold ``out/.lock`` (fcntl.flock) while the block runs; another sweep
+    in the same folder is refused."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fh = open(out / ".lock", "a+")
+    except OSError as exc:
+        raise UserError(f"cannot create the sweep folder {out}: {exc.strerror}") from None
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        owner = fh.read().strip() or "?"
+        fh.close()
+        raise UserError(f"{out} is in use by another sweep (process {owner}); "
+                        "wait for it to end or give another --out") from None
+    fh.truncate(0)
+    fh.write(str(os.getpid()))
+    fh.flush()
+    try:
+        yield
+    finally:
+        fh.close()  # releases the lock
 
 
 def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dict]:
@@ -160,57 +213,75 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
 
     out = Path(out)
     cases = expand(study)
+    folders = {name: case_folder(out, name) for name, _, _ in cases}
     comm = MPI.COMM_WORLD
-    if comm.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / "study.json", json.dumps(study, indent=2, default=str))
-    todo = None
-    if comm.rank == 0:  # one rank decides, so every rank runs the same cases
-        todo = [(name, d) for name, _, d in cases if not _finished(out / name, d)]
-    todo = comm.bcast(todo, root=0)
-    t0 = time.perf_counter()
-    if comm.rank == 0 and len(todo) < len(cases):
-        print(f"{study['name']}: {len(cases) - len(todo)} of {len(cases)} cases already done", flush=True)
-    if comm.size > 1:
-        _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm)
-    else:
-        _run_in_processes(todo, out, workers, fields, len(cases), t0)
-    rows = None
-    if comm.rank == 0:
-        rows = write_table(out, cases, {name: _status(out / name) for name, _, _ in cases})
-    return comm.bcast(rows, root=0)
+    with contextlib.ExitStack() as stack:
+        agree(comm, lambda: stack.enter_context(_locked(out)), root_only=True)
+        stack.enter_context(log_file(out / "sweep.log", comm))
+
+        def todo_list():  # one rank decides, so every rank runs the same cases
+            atomic_write_text(out / "study.json", json.dumps(study, indent=2, default=str))
+            return [(name, d) for name, _, d in cases if not _finished(folders[name], d)]
+
+        todo = agree(comm, todo_list, root_only=True)
+        t0 = time.perf_counter()
+        if len(todo) < len(cases):
+            log.info("%s: %d of %d cases already done", study["name"], len(cases) - len(todo), len(cases))
+        if comm.size > 1:
+            _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm)
+        else:
+            _run_in_processes(todo, out, workers, fields, len(cases), t0)
+        return agree(comm, lambda: write_table(out, cases, {name: _status(folders[name]) for name, _, _ in cases}),
+                     root_only=True)
+
+
+def _die_with_parent(parent):
+    """For ``preexec_fn``: the worker gets SIGTERM when the sweep's process
+    ends, however it ends (Linux prctl PR_SET_PDEATHSIG)."""
+    def arm():
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+        if os.getppid() != parent:  # the sweep ended before prctl
+            os._exit(1)
+    return arm
 
 
 def _run_in_processes(todo, out, workers, fields, n_cases, t0):
+    """Each case in its own ``fibrousx run`` process, ``workers`` at a time;
+    inputs and the processes' output in ``out/.workers/``."""
     pending = list(todo)
     running = []
     done = n_cases - len(todo)
-    while pending or running:
-        while pending and len(running) < max(workers, 1):
-            name, d = pending.pop(0)
-            case_dir = out / name
-            case_dir.mkdir(parents=True, exist_ok=True)
-            (case_dir / "results.json").unlink(missing_ok=True)  # a stale result never stands in for this run
-            atomic_write_text(case_dir / "case.json", json.dumps(d, indent=2))
-            cmd = [sys.executable, "-m", "fibrousx.cli", "run", str(case_dir / "case.json"), "--out", str(case_dir)]
-            if not fields:
-                cmd.append("--no-fields")
-            log = open(case_dir / "stdout.log", "w")
-            running.append((name, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log))
-        time.sleep(0.2)
-        for item in list(running):
-            name, proc, log = item
-            if proc.poll() is None:
-                continue
-            log.close()
-            running.remove(item)
-            res = _status(out / name)
-            if res is None:  # died before writing anything: record it
-                res = {"status": "failed", "error": f"process exited with code {proc.returncode}",
-                       "case": {"name": name}}
-                write_json(out / name / "results.json", res)
-            done += 1
-            _progress(done, n_cases, name, res, t0)
+    staging = out / ".workers"
+    try:
+        while pending or running:
+            while pending and len(running) < max(workers, 1):
+                name, d = pending.pop(0)
+                atomic_write_text(staging / f"{name}.json", json.dumps(d, indent=2))
+                cmd = [sys.executable, "-m", "fibrousx.cli", "run", str(staging / f"{name}.json"),
+                       "--out", str(out / name)]
+                if not fields:
+                    cmd.append("--no-fields")
+                with open(staging / f"{name}.log", "w") as output:
+                    proc = subprocess.Popen(cmd, stdout=output, stderr=subprocess.STDOUT,
+                                            preexec_fn=_die_with_parent(os.getpid()))
+                running.append((name, d, proc))
+            time.sleep(0.2)
+            for item in [r for r in running if r[2].poll() is not None]:
+                running.remove(item)
+                name, d, proc = item
+                res = _status(out / name)
+                if not res or res.get("case_hash") != Case.from_dict(d).hash():  # died before writing its results
+                    res = {"status": "failed", "case": {"name": name},
+                           "error": f"process exited with code {proc.returncode} (output in {staging / name}.log)"}
+                    record(out / name, res)
+                    log.error("%s: %s", name, res["error"])
+                done += 1
+                _progress(done, n_cases, name, res, t0)
+    finally:
+        for _, _, proc in running:  # interrupted: the workers end too
+            proc.terminate()
+        for _, _, proc in running:
+            proc.wait()
 
 
 def _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm):
@@ -224,11 +295,13 @@ def _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm):
         if i % groups != color:
             continue
         try:
-            run_case(Case.from_dict(d), out / name, comm=sub, fields=fields, quiet=True)
-        except Exception as exc:  # recorded in results.json by run(); the sweep goes on
-            if sub.rank == 0:
-                print(f"{name}: failed: {exc}", flush=True)
+            res = run_case(Case.from_dict(d), out / name, comm=sub, fields=fields, quiet=True)
+        except Exception as exc:  # recorded with its traceback in the case's results.json and run.log
+            if sub.size > 1 and not getattr(exc, "agreed", False):
+                raise  # the case's other ranks may be in a collective: the safety net of fibrousx.cli ends them
+            res = {"status": "failed"}
+            log.error("%s: internal error %s: %s (traceback in %s)", name, type(exc).__name__, exc, exc.log_file)
         if sub.rank == 0:
-            print(f"{name}: {(_status(out / name) or {}).get('status')}", flush=True)
+            log.log(logging.INFO if res["status"] == "converged" else logging.WARNING, "%s: %s", name, res["status"])
     sub.Free()
     comm.barrier()

@@ -77,9 +77,13 @@ def test_fibrous_substrate_senses_farther_than_linear(tmp_path):
     xl, xf = lin["measures"]["X_c_over_R"], fib["measures"]["X_c_over_R"]
     prof = np.array(lin["measures"]["profile_surface"]["u_over_u0"])
     assert prof[0] == pytest.approx(1.0) and abs(prof[-1]) < 0.05  # clamped far away
-    print(f"X_c/R: linear {xl:.3f}, fibrous {xf:.3f} (nan: beyond the disc edge L = 10R)")
+    print(f"X_c/R: linear {xl:.3f}, fibrous {xf}")
     assert 1.0 < xl < 3.0
-    assert np.isnan(xf) or xf > 2 * xl
+    # the fibrous profile stays above 0.1 out to the free edge L = 10R: X_c is
+    # recorded as the censored value "> 10", not as a number or a NaN
+    fprof = fib["measures"]["profile_surface"]
+    assert min(fprof["u_over_u0"]) > 0.1 and xf == {"bound": ">", "value": pytest.approx(fprof["X_over_R"][-1])}
+    assert fprof["X_over_R"][-1] == pytest.approx(10.0, rel=1e-6)
     at3 = [np.interp(3.0, r["measures"]["profile_surface"]["X_over_R"], r["measures"]["profile_surface"]["u_over_u0"])
            for r in (lin, fib)]
     assert at3[1] > 3 * at3[0]

@@ -13,14 +13,17 @@ Fig. 2; we use u0/R = 0.2 (the linear curves do not depend on it).
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
 
 from fibrousx import plotting
 from fibrousx.case import Case
-from fibrousx.results import write_json
+from fibrousx.results import censored, failure, write_json
 from fibrousx.run import run as run_case
+
+log = logging.getLogger(__name__)
 
 L = 100.0
 CONTRACTION = 0.2
@@ -90,13 +93,17 @@ def render_pyvista(problem, path):
     scalar = dolfinx.fem.functionspace(problem.mesh.mesh, ("Lagrange", 1))
     try:
         plotting.pyvista_scalar(path, scalar, ur, "u(X)/u(R)")
-    except Exception as exc:  # the matplotlib contours stand in
-        print(f"fig2: pyvista rendering skipped: {exc}", flush=True)
+    except Exception as exc:  # off-screen rendering needs an OpenGL context; the matplotlib contours stand in
+        log.warning("fig2: pyvista rendering skipped: %s: %s", type(exc).__name__, exc)
 
 
 def decay_range(X, u, level):
-    """Largest X/R where u/u0 still exceeds ``level``."""
-    above = np.flatnonzero(np.asarray(u) >= level)
+    """Largest X/R where u/u0 still exceeds ``level``; censored (``> X[-1]``)
+    where the profile stays above ``level`` out to the boundary."""
+    u = np.asarray(u)
+    if u[-1] >= level:
+        return censored(X[-1])
+    above = np.flatnonzero(u >= level)
     return float(X[above[-1]]) if len(above) else float(X[0])
 
 
@@ -113,10 +120,10 @@ def run(out, quick=False) -> dict:
                 render_pyvista(problem, out / "fig2f_pyvista.png")
 
         results[name] = run_case(c, out / c.name, on_converged=keep)
-        if results[name]["status"] != "converged":
-            raise RuntimeError(f"fig2 case {name} failed: {results[name].get('error')}")
-    prof = {n: results[n]["measures"]["profile_r"] for n in results}
-    force = {n: results[n]["measures"]["force_profile"] for n in results}
+    failed = {n: r["error"] for n, r in results.items() if r["status"] != "converged"}
+    done = [n for n in results if n not in failed]
+    prof = {n: results[n]["measures"]["profile_r"] for n in done}
+    force = {n: results[n]["measures"]["force_profile"] for n in done}
     styles = {name: style for name, _, _, style in CASES}
     plotting.log_profiles(out / "fig2a_displacement.png",
                           [(n, np.array(p["X_over_R"]), np.abs(p["u_over_u0"]), styles[n]) for n, p in prof.items()],
@@ -124,11 +131,12 @@ def run(out, quick=False) -> dict:
     plotting.log_profiles(out / "fig2b_force.png",
                           [(n, np.array(f["X_over_R"]), np.abs(f["F_over_F0"]), styles[n]) for n, f in force.items()],
                           "X / R", "F(X) / F(R)", "Fig. 2b")
-    if all(v is not None for v in fields.values()):
-        panels = [(n, *fields[n]) for n in ("linear", "neo-Hookean", "fibrous m=0", "fibrous m=30")]
-        plotting.contours(out / "fig2cf_contours.png", panels, extent=20.0, label="u(X) / u(R)")
-    summary = {}
-    for n in results:
+    panels = ("linear", "neo-Hookean", "fibrous m=0", "fibrous m=30")
+    if all(fields.get(n) is not None for n in panels):
+        plotting.contours(out / "fig2cf_contours.png", [(n, *fields[n]) for n in panels], extent=20.0,
+                          label="u(X) / u(R)")
+    summary = {n: failure(n, e) for n, e in failed.items()}
+    for n in done:
         X, u = np.array(prof[n]["X_over_R"]), np.array(prof[n]["u_over_u0"])
         summary[n] = {
             "u_over_u0_at": {f"{x:g}R": float(np.interp(x, X, u)) for x in (2, 5, 10, 20, 50)},
@@ -139,6 +147,5 @@ def run(out, quick=False) -> dict:
             "seconds": results[n]["seconds"],
         }
     write_json(out / "results.json", {"study": "fig2", "quick": quick, "L_over_R": L, "contraction": CONTRACTION,
-                                      "cases": summary})
-    return summary
-
+                                      "cases": summary, "failed": failed})
+    return {"cases": summary, "failed": failed}

@@ -21,8 +21,9 @@ import numpy as np
 
 from fibrousx import measures, sweep
 from fibrousx.case import Case
-from fibrousx.results import write_json
+from fibrousx.results import failure, is_failure, write_json
 from fibrousx.run import run as run_case
+from fibrousx.studies import failures
 
 HERE = Path(__file__).parent
 L = 20.0
@@ -60,22 +61,27 @@ def aligned_contours(out, panels, path, extent=L):
     import matplotlib.tri as mtri
 
     fig, axes = plt.subplots(1, len(panels), figsize=(3.3 * len(panels), 3.6), dpi=120, squeeze=False)
-    reach = {}
+    reach, pc = {}, None
     for ax, (title, d) in zip(axes[0], panels):
         got = {}
         case = Case.from_dict(d)
         lambda_c = case.lambda_c
         res = run_case(case, out / d["name"], quiet=True,
                        on_converged=lambda p, r: got.update(field=aligned_field(p)))
+        ax.set(xlim=(0, extent), ylim=(0, extent), aspect="equal", xlabel="r / R")
+        if res["status"] != "converged":
+            reach[title] = failure(d["name"], res["error"])
+            ax.set_title(f"{title}\nFAILED", fontsize=9)
+            continue
         x, tris, lam = got["field"]
         t = mtri.Triangulation(x[:, 0], x[:, 1], tris)
         values = np.where(lam >= lambda_c, np.clip(lam, 1.04, 1.1), np.nan)
         pc = ax.tripcolor(t, facecolors=values, cmap="jet", vmin=1.04, vmax=1.1)
         reach[title] = res["measures"]["X_t_over_R"]
-        ax.set(xlim=(0, extent), ylim=(0, extent), aspect="equal", xlabel="r / R")
         ax.set_title(f"{title}\nX_t = {reach[title]:.1f}R", fontsize=9)
     axes[0][0].set_ylabel("z / R")
-    fig.colorbar(pc, ax=axes[0].tolist(), shrink=0.8, label="largest principal stretch (aligned region)")
+    if pc is not None:
+        fig.colorbar(pc, ax=axes[0].tolist(), shrink=0.8, label="largest principal stretch (aligned region)")
     fig.savefig(path)
     plt.close(fig)
     return reach
@@ -98,9 +104,13 @@ def run(out, quick=False) -> dict:
             table[i, j] = float(r["X_t_over_R"])
     _plot_phase(out / "fig3e_phase_diagram.png", grid, table)
     _plot_curves(out / "fig3f_contraction.png", curves)
-    summary = {"X_t_over_R_corners": reach, "phase_diagram": {**grid, "X_t_over_R": table},
-               "range": [float(np.nanmin(table)), float(np.nanmax(table))],
-               "failed": [r["case"] for r in phase + curves if r["status"] != "converged"]}
+    failed = {v["failed"]: v["error"] for v in reach.values() if is_failure(v)}
+    failed.update({name: f for name, f in (("fig3e", failures(phase)), ("fig3f", failures(curves))) if f})
+    measured = table[np.isfinite(table)]
+    summary = {"X_t_over_R_corners": reach,  # the phase diagram: null where a case failed (see "failed")
+               "phase_diagram": {**grid, "X_t_over_R": np.where(np.isfinite(table), table, None)},
+               "range": [float(measured.min()), float(measured.max())] if measured.size else None,
+               "failed": failed}
     write_json(out / "results.json", {"study": "fig3", "quick": quick, **summary})
     return summary
 
@@ -115,7 +125,8 @@ def _plot_phase(path, grid, table):
     pc = ax.pcolormesh(grid["beta"], grid["alpha"], table, shading="nearest", cmap="jet", vmin=4, vmax=20)
     for i, a in enumerate(grid["alpha"]):
         for j, b in enumerate(grid["beta"]):
-            ax.text(b, a, f"{table[i, j]:.1f}", ha="center", va="center", fontsize=7, color="w")
+            ax.text(b, a, f"{table[i, j]:.1f}" if np.isfinite(table[i, j]) else "failed", ha="center", va="center",
+                    fontsize=7, color="w" if np.isfinite(table[i, j]) else "k")
     ax.set(xlabel="polarisation β", ylabel="shape α", title="Fig. 3e: X_t / R (55 % volume contraction)")
     fig.colorbar(pc, label="X_t / R")
     fig.tight_layout()

@@ -13,7 +13,8 @@ import copy
 from pathlib import Path
 
 from fibrousx import sweep
-from fibrousx.results import write_json
+from fibrousx.results import is_failure, write_json
+from fibrousx.studies import failures
 from fibrousx.studies.fig3 import _plot_curves, aligned_contours, study
 
 LABELS = {"reference": "λc = 1.04, χ = 50, m = 30", "lambda_c=1.02": "λc = 1.02", "chi=10": "χ = 10", "m=0": "m = 0"}
@@ -36,6 +37,9 @@ def run(out, quick=False) -> dict:
     rows = sweep.run(s, out / "fig4e")
     groups = {LABELS[e["name"]]: (lambda r, n=e["name"]: r["case"].startswith(n + "_")) for e in s["cases"]}
     _plot_curves(out / "fig4e_contraction.png", rows, groups, title="Fig. 4e (α = 2/3, β = 1)")
-    summary = {"X_t_over_R_at_55_percent": reach, "failed": [r["case"] for r in rows if r["status"] != "converged"]}
+    failed = {v["failed"]: v["error"] for v in reach.values() if is_failure(v)}
+    if failures(rows):
+        failed["fig4e"] = failures(rows)
+    summary = {"X_t_over_R_at_55_percent": reach, "failed": failed}
     write_json(out / "results.json", {"study": "fig4", "quick": quick, **summary})
     return summary

@@ -21,7 +21,7 @@ import numpy as np
 
 from fibrousx import measures
 from fibrousx.case import Case
-from fibrousx.results import write_json
+from fibrousx.results import failure, is_failure, write_json
 from fibrousx.run import run as run_case
 
 BULK = {"E_b": 1.0, "nu": 0.3}
@@ -132,14 +132,25 @@ def run(out, quick=False) -> dict:
         case = matrix_case(name, name, quick)
         res = run_case(case, out / case.name, on_converged=lambda p, r: got.update(
             line=line_between(p, (0.0, D / 2 - 1.0), (0.0, 0.0)), field=_strain_field(p)))
-        summary[f"matrix, {name}"] = {**got["line"], "X_t_over_R": res["measures"].get("X_t_over_R")}
-        fields[name] = got["field"]
+        if res["status"] == "converged":
+            summary[f"matrix, {name}"] = {**got["line"], "X_t_over_R": res["measures"].get("X_t_over_R")}
+            fields[name] = got["field"]
+        else:
+            summary[f"matrix, {name}"] = failure(case.name, res["error"])
         case = substrate_case(name, name, quick)
         res = run_case(case, out / case.name, on_converged=lambda p, r: got.update(
             line=line_between(p, (D / 2 - 1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), surface=surface_field(p)))
-        surfaces[f"{name} substrate (grey: not aligned)"] = got["surface"]
-        summary[f"substrate, {name}"] = {**got["line"], "X_c_over_R_between": res["measures"]["X_c_over_R_between"]}
-    _plot(out / "fig6ac_matrix_pairs.png", fields)
-    _plot_surfaces(out / "fig6de_substrate_pairs.png", surfaces)
-    write_json(out / "results.json", {"study": "fig6", "quick": quick, "d_over_R": D, "cases": summary})
-    return summary
+        if res["status"] == "converged":
+            surfaces[f"{name} substrate (grey: not aligned)"] = got["surface"]
+            summary[f"substrate, {name}"] = {**got["line"],
+                                             "X_c_over_R_between": res["measures"]["X_c_over_R_between"]}
+        else:
+            summary[f"substrate, {name}"] = failure(case.name, res["error"])
+    if fields:
+        _plot(out / "fig6ac_matrix_pairs.png", fields)
+    if surfaces:
+        _plot_surfaces(out / "fig6de_substrate_pairs.png", surfaces)
+    failed = {v["failed"]: v["error"] for v in summary.values() if is_failure(v)}
+    write_json(out / "results.json", {"study": "fig6", "quick": quick, "d_over_R": D, "cases": summary,
+                                      "failed": failed})
+    return {"cases": summary, "failed": failed}

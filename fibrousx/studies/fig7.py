@@ -17,7 +17,7 @@ import numpy as np
 from fibrousx import curves, plotting, pointwise
 from fibrousx.case import Case
 from fibrousx.materials import NeoHookean, PrincipalExponential
-from fibrousx.results import write_json
+from fibrousx.results import failure, write_json
 from fibrousx.run import run as run_case
 from fibrousx.studies import fig2, fig5
 
@@ -52,16 +52,21 @@ def run(out, quick=False) -> dict:
     sub = Case.from_dict({**sub, "name": "substrate", "material": MATERIAL,
                           "geometry": {**sub["geometry"], "H": 10 / 3}})
     res_c = run_case(sub, out / "substrate")
-    p = res_c["measures"]["profile_surface"]
-    plotting.stress_strain(out / "fig7c_substrate_profile.png",
-                           [("exponential law, H = 10/3 R", np.array(p["X_over_R"]), np.array(p["u_over_u0"]), "r-")],
-                           title="Fig. 7c", xlabel="X / R", ylabel="u(X) / u0")
-    prof = res_b["measures"]["profile_r"]
-    summary = {
-        "fibre_share_of_stress_at_5_percent": float(np.interp(0.05, strain, fibre) / np.interp(0.05, strain, total)),
-        "matrix_u_over_u0_at_10R": float(np.interp(10.0, prof["X_over_R"], prof["u_over_u0"])),
-        "matrix_range_10_percent_over_R": fig2.decay_range(np.array(prof["X_over_R"]), np.array(prof["u_over_u0"]), 0.1),
-        "substrate_X_c_over_R": res_c["measures"]["X_c_over_R"],
-    }
+    failed = {n: r["error"] for n, r in (("matrix", res_b), ("substrate", res_c)) if r["status"] != "converged"}
+    summary = {"fibre_share_of_stress_at_5_percent": float(np.interp(0.05, strain, fibre) / np.interp(0.05, strain, total)),
+               "matrix_u_over_u0_at_10R": failure("matrix", failed.get("matrix")),
+               "matrix_range_10_percent_over_R": failure("matrix", failed.get("matrix")),
+               "substrate_X_c_over_R": failure("substrate", failed.get("substrate")),
+               "failed": failed}
+    if res_c["status"] == "converged":
+        p = res_c["measures"]["profile_surface"]
+        plotting.stress_strain(out / "fig7c_substrate_profile.png",
+                               [("exponential law, H = 10/3 R", np.array(p["X_over_R"]), np.array(p["u_over_u0"]), "r-")],
+                               title="Fig. 7c", xlabel="X / R", ylabel="u(X) / u0")
+        summary["substrate_X_c_over_R"] = res_c["measures"]["X_c_over_R"]
+    if res_b["status"] == "converged":
+        X, u = np.array(res_b["measures"]["profile_r"]["X_over_R"]), np.array(res_b["measures"]["profile_r"]["u_over_u0"])
+        summary["matrix_u_over_u0_at_10R"] = float(np.interp(10.0, X, u))
+        summary["matrix_range_10_percent_over_R"] = fig2.decay_range(X, u, 0.1)
     write_json(out / "results.json", {"study": "fig7", "quick": quick, "material": MATERIAL, **summary})
     return summary

@@ -13,6 +13,7 @@ The paper gives neither the fibre length nor the fibre modulus beyond "a few
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -25,6 +26,9 @@ from fibrousx.network import experiment, graph, io, loading, measures
 from fibrousx.network.beam import BeamSection
 from fibrousx.network.sizing import Concentration
 from fibrousx.results import write_json
+from fibrousx.solver import ConvergenceError
+
+log = logging.getLogger(__name__)
 
 #: Fibre Young's modulus (kPa) and Poisson's ratio; radius from App. A (0.25 µm).
 FIBRE = {"E": 300.0, "nu": 0.3}
@@ -143,26 +147,29 @@ def concentration_study(out, size, log, done=None):
 
 def run(out, quick=False) -> dict:
     """The three studies; under mpirun rank 0 runs them (networks are
-    serial, see :mod:`fibrousx.network.model`) and the others wait."""
+    serial, see :mod:`fibrousx.network.model`) and the others wait.  A load
+    test that fails ends the study: its results.json says so."""
     from mpi4py import MPI
 
+    from fibrousx.run import agree
+
     comm = MPI.COMM_WORLD
-    summary = _run(out, quick) if comm.rank == 0 else None
-    return comm.bcast(summary, root=0)
+    return agree(comm, lambda: _run(Path(out), quick), root_only=True)
 
 
 def _run(out, quick):
-    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     size = SIZES["quick" if quick else "full"]
-
-    def log(msg):
-        print(msg, flush=True)
-
-    ab, shear = fig1ab(out, size, log)
-    summary = {"study": "networks", "quick": quick, "fibre": {**FIBRE, "r": 0.25, "length": FIBRE_LENGTH},
-               "sizes": size, "fig1ab": ab, "fig1d": fig1d(out, size, log, shear),
-               "concentration": concentration_study(out, size, log, done={(3.0, size["seeds"][0]): shear})}
+    try:
+        ab, shear = fig1ab(out, size, log.info)
+        summary = {"study": "networks", "quick": quick, "fibre": {**FIBRE, "r": 0.25, "length": FIBRE_LENGTH},
+                   "sizes": size, "fig1ab": ab, "fig1d": fig1d(out, size, log.info, shear),
+                   "concentration": concentration_study(out, size, log.info, done={(3.0, size["seeds"][0]): shear})}
+    except ConvergenceError as exc:
+        log.error("networks: %s", exc)
+        failed = {"networks": str(exc)}
+        write_json(out / "results.json", {"study": "networks", "quick": quick, "status": "failed", "failed": failed})
+        return {"failed": failed}
     summary["fig1d"]["shear"] = {k: ab[k] for k in ("knee_strain", "initial_modulus_kPa", "stress_at_max_strain_kPa")}
     write_json(out / "results.json", summary)
     return {"fig1ab": {k: ab["after"][k] for k in ("peak_deg", "principal_fibre_angle_deg", "order_parameter")},
