@@ -372,11 +372,12 @@ def main(argv=None):
     args = build_parser().parse_args(take_petsc_options(sys.argv[1:] if argv is None else list(argv)))
     terminal = logging.StreamHandler(sys.stdout)
     terminal.setLevel(logging.INFO)
-    terminal.addFilter(RankFilter(MPI.COMM_WORLD))
+    terminal.addFilter(RankFilter(MPI.COMM_WORLD, others=None))  # the other ranks' errors: in the log
     terminal.setFormatter(_Brief())
     logging.getLogger("fibrousx").addHandler(terminal)
     logging.getLogger("fibrousx").setLevel(logging.INFO)
     signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C as KeyboardInterrupt, whatever MPI installed
     try:
         return args.func(args) or 0
     except UserError as exc:  # raised alike on every rank (input is read by all, run/sweep agree on the rest)

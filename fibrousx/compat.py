@@ -39,7 +39,7 @@ def read_msh(path, comm, gdim):
         from dolfinx.io import gmshio
 
     if comm.rank == 0:
-        gmsh_api.initialize(["-noenv"], readConfigFiles=False)
+        gmsh_api.initialize(["-noenv"], readConfigFiles=False, interruptible=False)  # keep Ctrl-C a KeyboardInterrupt
         gmsh_api.option.setNumber("General.Terminal", 0)
         gmsh_api.open(str(path))
     try:

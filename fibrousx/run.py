@@ -43,16 +43,17 @@ log = logging.getLogger(__name__)
 
 
 class RankFilter(logging.Filter):
-    """Progress from rank 0 only, warnings and errors from every rank; a
+    """Everything from rank 0, from the other ranks records of level
+    ``others`` and up (by default warnings and errors; None: nothing); a
     record from another rank is prefixed with its rank."""
 
-    def __init__(self, comm):
+    def __init__(self, comm, others=logging.WARNING):
         super().__init__()
-        self.rank = comm.rank
+        self.rank, self.others = comm.rank, others
 
     def filter(self, record):
         record.rank = "" if self.rank == 0 else f"[rank {self.rank}] "
-        return self.rank == 0 or record.levelno >= logging.WARNING
+        return self.rank == 0 or (self.others is not None and record.levelno >= self.others)
 
 
 @contextlib.contextmanager

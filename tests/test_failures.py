@@ -1,0 +1,378 @@
+"""Failures are loud and never look like results (issue 10, sections 0, 1, 3).
+
+Each test drives the ``fibrousx`` command as a user would and asserts the
+exit code (0 done, 1 a computation failed, 2 bad input, 3 a bug), the one
+sentence on stderr, what is on disk afterwards, and that no traceback
+reaches the terminal.  Failed cases come from real failing runs: a load
+step that cannot converge (``snes_max_it = 1`` with an increment floor
+above the first cut-back).
+"""
+
+import copy
+import fcntl
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+BASE = {
+    "geometry": {"type": "CellInMatrix", "a": 1.0, "b": 1.0, "L": 8.0, "h_cell": 0.2, "growth": 0.4},
+    "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
+    "loading": {"strain": 0.2},
+    "solver": {"degree": 1},
+}
+#: overrides that make load stepping fail at once: one Newton iteration per
+#: attempt, and the first cut-back (0.5) already below the floor (0.6)
+FAILING = {"loading.strain": 0.9, "solver.initial_increment": 1.0, "solver.min_increment": 0.6,
+           "solver.petsc": {"snes_max_it": 1}}
+
+
+def case_dict(name, **overrides):
+    d = copy.deepcopy(BASE)
+    d["name"] = name
+    for key, value in overrides.items():
+        section, k = key.split(".")
+        d[section][k] = value
+    return d
+
+
+def failing_case(name):
+    return case_dict(name, **FAILING)
+
+
+def toml(d, indent=""):
+    """TOML text of a case or study dict (tables of scalars, lists, nested tables)."""
+    def value(v):
+        return json.dumps(v) if not isinstance(v, bool) else str(v).lower()
+
+    lines, tables = [], []
+    for k, v in d.items():
+        (tables if isinstance(v, dict) else lines).append((k, v))
+    out = [f'"{k}" = {value(v)}' if "." in k else f"{k} = {value(v)}" for k, v in lines]
+    for k, v in tables:
+        out.append(f"[{indent}{k}]")
+        out.append(toml(v, indent=f"{indent}{k}."))
+    return "\n".join(out)
+
+
+def write_case(path, d):
+    path.write_text(toml(d) + "\n")
+    return path
+
+
+def cli(*args, cwd=None, timeout=300, env=None):
+    return subprocess.run([sys.executable, "-m", "fibrousx.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, timeout=timeout, env=env)
+
+
+def one_sentence(p, start):
+    """stderr is one line that starts with ``start`` and holds no traceback."""
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(start), p.stderr
+    assert "Traceback" not in p.stderr + p.stdout
+    return lines[0]
+
+
+# -- section 0: three kinds of ending -------------------------------------------------------------
+
+def test_failed_run_exits_1_and_records_the_failure(tmp_path):
+    p = cli("run", write_case(tmp_path / "bad.toml", failing_case("bad")), "--out", tmp_path / "out")
+    assert p.returncode == 1
+    line = one_sentence(p, "fibrousx: failed: bad: load stepping stopped")
+    assert str(tmp_path / "out" / "results.json") in line
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert res["status"] == "failed" and "load stepping stopped" in res["error"] and "measures" not in res
+    assert "FAILED" in (tmp_path / "out" / "run.log").read_text()
+    assert not (tmp_path / "out" / "displacement.bp").exists()
+
+
+@pytest.mark.parametrize("content, says", [
+    ("name = 'x'\n[geometry\n", "cannot be read"),  # truncated TOML
+    (None, "no such file"),
+])
+def test_bad_case_file_exits_2_with_one_sentence(tmp_path, content, says):
+    path = tmp_path / "case.toml"
+    if content is not None:
+        path.write_text(content)
+    p = cli("run", path, "--out", tmp_path / "out")
+    assert p.returncode == 2
+    assert says in one_sentence(p, f"fibrousx: error: {path}")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_bug_exits_3_and_its_traceback_is_in_run_log(tmp_path):
+    """A bug (here: a measure that raises ZeroDivisionError) is not a user
+    error: exit 3, a short message naming run.log, the traceback there."""
+    case = write_case(tmp_path / "ok.toml", case_dict("ok"))
+    code = textwrap.dedent(f"""
+        import sys
+        import fibrousx.run
+        def broken(case, problem):
+            return 1 / 0
+        fibrousx.run.measure = broken
+        from fibrousx.cli import main
+        sys.exit(main(["run", {str(case)!r}, "--out", {str(tmp_path / "out")!r}]))
+    """)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 3
+    line = one_sentence(p, "fibrousx: internal error (a bug), ZeroDivisionError: division by zero")
+    assert line.endswith(str(tmp_path / "out" / "run.log"))
+    log = (tmp_path / "out" / "run.log").read_text()
+    assert "Traceback (most recent call last)" in log and "return 1 / 0" in log
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert res["status"] == "failed" and res["error"] == "ZeroDivisionError: division by zero"
+
+
+def test_a_bug_outside_a_run_names_its_own_log_file(tmp_path):
+    """Commands without a run folder put the traceback under $XDG_CACHE_HOME."""
+    code = textwrap.dedent(f"""
+        import sys
+        import fibrousx.report
+        def broken(d):
+            raise KeyError("oops")
+        fibrousx.report.write = broken
+        from fibrousx.cli import main
+        sys.exit(main(["report", {str(tmp_path)!r}]))
+    """)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")})
+    assert p.returncode == 3
+    line = one_sentence(p, "fibrousx: internal error (a bug), KeyError: 'oops'; the traceback is in ")
+    log = Path(line.rsplit(" ", 1)[-1])
+    assert log.parent == tmp_path / "cache" / "fibrousx" and 'raise KeyError("oops")' in log.read_text()
+
+
+# -- section 3: nothing lost or left stale --------------------------------------------------------
+
+def test_failed_rerun_moves_converged_results_aside(tmp_path):
+    out = tmp_path / "out"
+    assert cli("run", write_case(tmp_path / "ok.toml", case_dict("same")), "--out", out).returncode == 0
+    first = (out / "results.json").read_text()
+    p = cli("run", write_case(tmp_path / "bad.toml", failing_case("same")), "--out", out)
+    assert p.returncode == 1
+    assert f"the earlier converged results of {out} are kept in {out}.previous" in p.stdout
+    assert (tmp_path / "out.previous" / "results.json").read_text() == first
+    assert (tmp_path / "out.previous" / "displacement.bp").exists()
+    # what is in out comes from one run: failed results, its log, no fields
+    assert json.loads((out / "results.json").read_text())["status"] == "failed"
+    assert "[same] FAILED" in (out / "run.log").read_text() and not (out / "displacement.bp").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "ok.toml", "out", "out.previous"]
+
+
+def test_converged_rerun_replaces_the_old_folder(tmp_path):
+    out = tmp_path / "out"
+    assert cli("run", write_case(tmp_path / "ok.toml", case_dict("c")), "--out", out, "--no-fields").returncode == 0
+    (out / "stale.txt").write_text("from the first run")
+    log_first = (out / "run.log").read_text()
+    assert cli("run", tmp_path / "ok.toml", "--out", out, "--no-fields").returncode == 0
+    assert not (out / "stale.txt").exists() and (out / "run.log").read_text().count("meshing") == 1
+    assert (out / "run.log").read_text() != log_first
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.toml", "out"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_interrupted_rerun_keeps_the_earlier_results(tmp_path, sig):
+    """SIGTERM or Ctrl-C during a rerun: the earlier results stay byte for
+    byte, and no working folder is left behind."""
+    out = tmp_path / "out"
+    case = write_case(tmp_path / "ok.toml", case_dict("c"))
+    assert cli("run", case, "--out", out, "--no-fields").returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    code = textwrap.dedent(f"""
+        import sys, time
+        import fibrousx.problem
+        def slow(self, report=None, **stepping):
+            print("solving", flush=True)
+            time.sleep(60)
+        fibrousx.problem.CellProblem.solve = slow
+        from fibrousx.cli import main
+        sys.exit(main(["run", {str(case)!r}, "--out", {str(out)!r}, "--no-fields"]))
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert "solving" in proc.stdout.readline() + proc.stdout.readline() + proc.stdout.readline()
+    assert len(list(tmp_path.glob(".out.running-*"))) == 1  # the rerun works beside out
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 128 + sig and "Traceback" not in stderr, stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.toml", "out"]
+
+
+@pytest.mark.parametrize("name", ["../escaped", "/abs/olute", "a/b", "..", ""])
+def test_case_name_is_no_path(tmp_path, name):
+    """The default output folder output/<name> stays inside output/."""
+    p = cli("run", write_case(tmp_path / "case.toml", case_dict(name)), cwd=tmp_path)
+    assert p.returncode == 2
+    assert "name" in one_sentence(p, "fibrousx: error: ")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case.toml"]
+
+
+def test_output_folder_that_is_a_file_or_foreign(tmp_path):
+    case = write_case(tmp_path / "ok.toml", case_dict("c"))
+    (tmp_path / "file").write_text("x")
+    p = cli("run", case, "--out", tmp_path / "file")
+    assert p.returncode == 2 and "is a file" in one_sentence(p, "fibrousx: error: ")
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "thesis.tex").write_text("precious")
+    p = cli("run", case, "--out", tmp_path / "mine")
+    assert p.returncode == 2 and "not a fibrousx run" in one_sentence(p, "fibrousx: error: ")
+    assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
+
+
+def write_study(path, study):
+    """A study file: name, [base], [grid] and [[cases]] as fibrousx.sweep reads them."""
+    text = [f"name = {json.dumps(study['name'])}", toml({"base": study["base"]})]
+    if "grid" in study:
+        text.append("[grid]\n" + "\n".join(f'"{k}" = {json.dumps(v)}' for k, v in study["grid"].items()))
+    for entry in study.get("cases", []):
+        text.append("[[cases]]\n" + "\n".join(
+            f'"{k}" = {json.dumps(v)}' if not isinstance(v, dict) else
+            f'"{k}" = {{ {", ".join(f"{a} = {json.dumps(b)}" for a, b in v.items())} }}' for k, v in entry.items()))
+    path.write_text("\n".join(text) + "\n")
+    return path
+
+
+def base():
+    return {k: v for k, v in case_dict("base").items() if k != "name"}
+
+
+def test_sweep_with_a_failed_case_exits_1_and_resumes_past_corrupt_results(tmp_path):
+    study = write_study(tmp_path / "s.toml", {"name": "s", "base": base(),
+                                              "cases": [{"name": "ok"}, {"name": "bad", **FAILING}]})
+    out = tmp_path / "out"
+    p = cli("sweep", study, "--out", out, "--workers", "2")
+    assert p.returncode == 1
+    line = one_sentence(p, "fibrousx: failed: 1 of 2 cases of s failed: bad")
+    assert str(out / "table.csv") in line
+    assert json.loads((out / "bad" / "results.json").read_text())["status"] == "failed"
+    # a truncated results.json does not block the resume: the case runs again, with a message
+    text = (out / "ok" / "results.json").read_text()
+    (out / "ok" / "results.json").write_text(text[: len(text) // 2])
+    p = cli("sweep", study, "--out", out, "--workers", "2")
+    assert p.returncode == 1
+    assert f"{out / 'ok' / 'results.json'}: cannot be read" in p.stdout and "the case is run again" in p.stdout
+    assert "1 of 2 cases already done" in p.stdout  # bad is final for its parameters
+    assert json.loads((out / "ok" / "results.json").read_text())["status"] == "converged"
+
+
+def test_sweep_refuses_duplicate_case_names(tmp_path):
+    study = write_study(tmp_path / "s.toml", {"name": "s", "base": base(),
+                                              "cases": [{"name": "x", "material.chi": 1.0},
+                                                        {"name": "x", "material.chi": 2.0}]})
+    p = cli("sweep", study, "--out", tmp_path / "out")
+    assert p.returncode == 2
+    assert "more than one case is named 'x'" in one_sentence(p, f"fibrousx: error: ")
+    assert not (tmp_path / "out").exists()
+
+
+def test_second_sweep_in_the_same_folder_is_refused(tmp_path):
+    study = write_study(tmp_path / "s.toml", {"name": "s", "base": base(), "cases": [{"name": "ok"}]})
+    (tmp_path / "out").mkdir()
+    with open(tmp_path / "out" / ".lock", "a+") as fh:  # another sweep holds the folder
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fh.write("12345")
+        fh.flush()
+        p = cli("sweep", study, "--out", tmp_path / "out")
+    assert p.returncode == 2
+    assert "is in use by another sweep (process 12345)" in one_sentence(p, f"fibrousx: error: {tmp_path / 'out'}")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [".lock"]
+
+
+def _children(pid):
+    try:
+        return [int(c) for t in Path(f"/proc/{pid}/task").iterdir() for c in (t / "children").read_text().split()]
+    except FileNotFoundError:
+        return []
+
+
+def _alive(pid):
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killing_the_sweep_stops_its_workers(tmp_path, sig):
+    cases = [{"name": f"c{i}", "geometry.h_cell": 0.05} for i in range(3)]
+    study = write_study(tmp_path / "s.toml", {"name": "s", "base": base(), "cases": cases})
+    proc = subprocess.Popen([sys.executable, "-m", "fibrousx.cli", "sweep", str(study), "--out", str(tmp_path / "out"),
+                             "--workers", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while len(_children(proc.pid)) < 2 and time.time() < deadline:
+        time.sleep(0.1)
+    workers = _children(proc.pid)
+    assert len(workers) == 2
+    proc.send_signal(sig)
+    proc.wait(timeout=30)
+    deadline = time.time() + 10
+    while any(map(_alive, workers)) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not any(map(_alive, workers)), "a worker outlived the sweep"
+    # the interrupted cases left neither results nor working folders
+    assert not list((tmp_path / "out").glob("c*/results.json"))
+    time.sleep(1)
+    assert not list((tmp_path / "out").glob(".c*.running-*"))
+
+
+# -- section 3 under MPI: errors agreed on by every rank ------------------------------------------
+
+def mpirun(*args, timeout=180):
+    return subprocess.run(["timeout", str(timeout), "mpirun", "-n", "2", sys.executable, *map(str, args)],
+                          capture_output=True, text=True)
+
+
+def test_unwritable_output_under_mpirun_does_not_hang(tmp_path):
+    """Only rank 0 creates the folder; every rank learns of its failure."""
+    case = write_case(tmp_path / "ok.toml", case_dict("c"))
+    tic = time.perf_counter()
+    p = mpirun("-m", "fibrousx.cli", "run", case, "--out", "/proc/forbidden/out")
+    assert p.returncode == 2, p.stderr  # 124 would be the timeout
+    assert p.stderr.count("fibrousx: error: cannot create the output folder /proc/forbidden/out") == 1
+    assert "Traceback" not in p.stderr + p.stdout
+    print(f"refused in {time.perf_counter() - tic:.1f} s")
+
+
+def test_callback_failing_on_one_rank_under_mpirun(tmp_path):
+    """A study's post-processing that raises on rank 1 only: every rank
+    stops (no hang), the run is recorded as failed and rank 1's traceback
+    is in run.log; the command exits 3."""
+    script = tmp_path / "script.py"
+    script.write_text(textwrap.dedent(f"""
+        import sys
+        from mpi4py import MPI
+        import fibrousx.cli, fibrousx.run
+        plain = fibrousx.run.run
+        def run(case, out, **kw):
+            def post(problem, results):
+                if MPI.COMM_WORLD.rank == 1:
+                    raise RuntimeError("post-processing failed on rank 1")
+            return plain(case, out, on_converged=post, **kw)
+        fibrousx.run.run = run
+        sys.exit(fibrousx.cli.main(["run", {str(write_case(tmp_path / "ok.toml", case_dict("c")))!r},
+                                    "--out", {str(tmp_path / "out")!r}, "--no-fields"]))
+    """))
+    p = mpirun(script)
+    assert p.returncode == 3, p.stderr
+    assert "RuntimeError: post-processing failed on rank 1" in p.stderr and "Traceback" not in p.stderr
+    log = (tmp_path / "out" / "run.log").read_text()
+    assert "[rank 1]" in log and 'raise RuntimeError("post-processing failed on rank 1")' in log
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert res["status"] == "failed" and "rank 1 failed: RuntimeError" in res["error"]
+
+
+def test_sweep_under_mpirun_exits_1_on_a_failed_case(tmp_path):
+    study = write_study(tmp_path / "s.toml", {"name": "s", "base": base(),
+                                              "cases": [{"name": "ok"}, {"name": "bad", **FAILING}]})
+    p = mpirun("-m", "fibrousx.cli", "sweep", study, "--out", tmp_path / "out")
+    assert p.returncode == 1, p.stderr
+    assert p.stderr.count("fibrousx: failed: 1 of 2 cases of s failed: bad") == 1
+    statuses = {d.name: json.loads((d / "results.json").read_text())["status"]
+                for d in (tmp_path / "out").iterdir() if (d / "results.json").exists()}
+    assert statuses == {"ok": "converged", "bad": "failed"}
