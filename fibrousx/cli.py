@@ -126,6 +126,8 @@ def cmd_sweep(args):
 def cmd_reproduce(args):
     import importlib
 
+    from fibrousx.studies import failed_cases
+
     targets = REPRODUCIBLE if args.target in ("all", "main") else (args.target,)
     if args.target == "main":  # the README's main job: every figure, quick
         args.quick = True
@@ -134,7 +136,7 @@ def cmd_reproduce(args):
         out = Path(args.out) / target
         summary = importlib.import_module(f"fibrousx.studies.{target}").run(out, quick=args.quick)
         log.info("%s: wrote %s\n%s", target, out, json.dumps(summary, indent=1, default=str)[:2000])
-        failed.update({f"{target}: {case}": error for case, error in summary.get("failed", {}).items()})
+        failed.update({f"{target}: {case}": error for case, error in failed_cases(summary.get("failed")).items()})
     if args.target in ("all", "main"):
         return cmd_report(argparse.Namespace(dir=args.out))
     if failed:

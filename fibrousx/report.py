@@ -13,7 +13,9 @@ import html
 import math
 from pathlib import Path
 
-from fibrousx.results import atomic_write_text, is_censored, is_failure, provenance, read_results, UserError
+from fibrousx.errors import UserError
+from fibrousx.results import atomic_write_text, is_censored, is_failure, provenance, read_results
+from fibrousx.studies import failed_cases
 
 STUDIES = ("networks", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
 
@@ -60,9 +62,9 @@ class _Row:
         return "not reached" if x is None else self.fmt(x)
 
     def differs(self, ours, paper):
-        """'+12 % against the paper' (empty where ours is not a number)."""
+        """'+12 % against the paper' ('no comparison' where ours is not a number)."""
         if not isinstance(ours, (int, float)) or math.isnan(ours):
-            return ""
+            return "no comparison (no value)"
         return f"{100 * (ours / paper - 1):+.0f} % against the paper"
 
     def fail(self, failed: dict):
@@ -153,10 +155,11 @@ def headline_rows(d: Path) -> list[dict]:
         rows.append(r.done(
             f"fibrous {', '.join(r.fmt(v) for v in xc['fibrous'])}; neo-Hookean "
             f"{', '.join(r.fmt(v) for v in xc['neo-Hookean'])} (H/R = {', '.join(r.fmt(h) for h in H)})",
-            "on thick fibrous gels u/u0 stays above 0.1 out to the free edge r = 10R, so "
-            "X_c exceeds the disc; the paper's 8R may reflect a different lateral condition, "
-            "patch condition (we leave u_z free) or λt reading (we use 0.25(λc − 1)); "
-            f"neo-Hookean at the thickest gel: {r.differs(xc['neo-Hookean'][-1], 1.8)}"))
+            ("where u/u0 stays above 0.1 out to the free edge r = 10R (thick fibrous gels), "
+             "X_c exceeds the disc; the paper's 8R may reflect a different lateral condition, "
+             "patch condition (we leave u_z free) or λt reading (we use 0.25(λc − 1)); "
+             if any(map(is_censored, xc["fibrous"])) else "")
+            + f"neo-Hookean at the thickest gel: {r.differs(xc['neo-Hookean'][-1], 1.8)}"))
         r = _Row("5h", "thickness sensing, fibrous vs strain-hardening (thinnest gel)", "3.5 vs 1.8")
         rows.append(r.done(f"{r.fmt(xc['fibrous'][0])} vs {r.fmt(xc['neo-Hookean'][0])}",
                            f"H = 2/3 R; fibrous {r.differs(xc['fibrous'][0], 3.5)}, "
@@ -231,14 +234,5 @@ def write(d) -> tuple[Path, dict]:
     atomic_write_text(d / "report.html", page)
     failed = {}
     for study in STUDIES:
-        failed.update({f"{study}: {case}": error for case, error in _failures((_load(d, study) or {}).get("failed"))})
+        failed.update({f"{study}: {case}": e for case, e in failed_cases((_load(d, study) or {}).get("failed")).items()})
     return d / "report.md", failed
-
-
-def _failures(failed):
-    """(case, error) pairs of a study's ``failed`` record (nested by sweep)."""
-    for case, error in (failed or {}).items():
-        if isinstance(error, dict):
-            yield from ((f"{case}/{c}", e) for c, e in _failures(error))
-        else:
-            yield case, error

@@ -175,7 +175,8 @@ def write_table(out: Path, cases, results):
 def _progress(i, n, name, res, t0):
     status = res.get("status", "?") if res else "missing"
     m = res.get("measures", {}) if res else {}
-    bits = ", ".join(f"{k} = {_cell(m[k])}" for k in ("X_t_over_R", "X_c_over_R") if k in m and m[k] is not None)
+    bits = ", ".join(f"{k} = {m[k]:.3g}" if isinstance(m[k], float) else f"{k} = {_cell(m[k])}"
+                     for k in ("X_t_over_R", "X_c_over_R") if m.get(k) is not None)
     bar = "#" * int(20 * i / n)
     log.info("[%-20s] %d/%d %s: %s%s (%.0f s elapsed)", bar, i, n, name, status, ", " + bits if bits else "",
              time.perf_counter() - t0)

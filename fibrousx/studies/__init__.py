@@ -10,3 +10,14 @@ under ``"failed"`` ({case: error}) and draws what converged.
 def failures(rows) -> dict:
     """{case: error} of the rows of a sweep that did not converge."""
     return {r["case"]: r["error"] or r["status"] for r in rows if r["status"] != "converged"}
+
+
+def failed_cases(failed) -> dict:
+    """A study's ``"failed"`` record flattened: {"sweep/case": error}."""
+    flat = {}
+    for case, error in (failed or {}).items():
+        if isinstance(error, dict):
+            flat.update({f"{case}/{c}": e for c, e in failed_cases(error).items()})
+        else:
+            flat[case] = error
+    return flat
