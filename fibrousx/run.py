@@ -57,12 +57,12 @@ class RankFilter(logging.Filter):
 
 
 @contextlib.contextmanager
-def log_file(path, comm):
-    """Every record of the ``fibrousx`` loggers (DEBUG and up) into ``path``
-    while the block runs, through :class:`RankFilter` (ranks other than 0
-    open the file only if they have something to say)."""
+def log_file(path, comm, level=logging.DEBUG):
+    """Every record of the ``fibrousx`` loggers of ``level`` and up into
+    ``path`` while the block runs, through :class:`RankFilter` (ranks other
+    than 0 open the file only if they have something to say)."""
     handler = logging.FileHandler(path, delay=comm.rank != 0)
-    handler.setLevel(logging.DEBUG)
+    handler.setLevel(level)
     handler.addFilter(RankFilter(comm))
     handler.setFormatter(logging.Formatter("%(asctime)s %(rank)s%(message)s", "%H:%M:%S"))
     package = logging.getLogger("fibrousx")

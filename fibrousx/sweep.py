@@ -218,7 +218,7 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
     comm = MPI.COMM_WORLD
     with contextlib.ExitStack() as stack:
         agree(comm, lambda: stack.enter_context(_locked(out)), root_only=True)
-        stack.enter_context(log_file(out / "sweep.log", comm))
+        stack.enter_context(log_file(out / "sweep.log", comm, logging.INFO))  # each case's steps: in its run.log
 
         def todo_list():  # one rank decides, so every rank runs the same cases
             atomic_write_text(out / "study.json", json.dumps(study, indent=2, default=str))
@@ -301,7 +301,8 @@ def _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm):
             if sub.size > 1 and not getattr(exc, "agreed", False):
                 raise  # the case's other ranks may be in a collective: the safety net of fibrousx.cli ends them
             res = {"status": "failed"}
-            log.error("%s: internal error %s: %s (traceback in %s)", name, type(exc).__name__, exc, exc.log_file)
+            log.error("%s: internal error %s: %s (traceback in %s)", name, type(exc).__name__, exc,
+                      getattr(exc, "log_file", out / "sweep.log"))
         if sub.rank == 0:
             log.log(logging.INFO if res["status"] == "converged" else logging.WARNING, "%s: %s", name, res["status"])
     sub.Free()

@@ -106,11 +106,13 @@ def test_fig5_fibrous_substrates_sense_farther(quick_reproduction):
     """Sec. 3.4: cells sense farther into fibrous gels than into linear or
     strain-hardening ones, and deeper gels let them sense farther."""
     res = json.loads((quick_reproduction / "fig5" / "results.json").read_text())
-    Xc = {k: np.array(v, dtype=float) for k, v in res["X_c_over_R"].items()}
     assert not res["failed"]
+    # a censored X_c ({"bound": ">", "value": 10}: u/u0 > 0.1 out to the disc edge) counts as its bound
+    Xc = {k: np.array([x["value"] if isinstance(x, dict) else x for x in v]) for k, v in res["X_c_over_R"].items()}
+    assert not any(isinstance(x, dict) for k in ("linear", "neo-Hookean") for x in res["X_c_over_R"][k])
     assert np.all((Xc["linear"] > 1) & (Xc["linear"] < 3)) and np.all(Xc["neo-Hookean"] < Xc["linear"])
-    fib = np.where(np.isnan(Xc["fibrous"]), 10.0, Xc["fibrous"])  # nan: beyond the disc edge
-    assert np.all(fib > 2 * Xc["linear"]) and np.all(np.diff(fib) > 0)
+    fib = Xc["fibrous"]
+    assert np.all(fib > 2 * Xc["linear"]) and np.all(np.diff(fib) >= 0)
 
 
 def test_fig6_and_fig7(quick_reproduction):
@@ -143,6 +145,7 @@ def test_report_table_is_complete_and_finite(quick_reproduction):
     text = (quick_reproduction / "report.md").read_text()
     rows = [ln for ln in text.splitlines() if ln.startswith("| ") and not ln.startswith(("| Fig.", "| ---"))]
     assert {r.split("|")[1].strip() for r in rows} == {"1a–b", "1d", "App. A", "2a", "3e", "4", "5g", "5h", "6", "7"}
-    assert "nan" not in text.lower().replace("beyond the domain", "")
+    assert "nan" not in text.lower() and "FAILED" not in text and "missing" not in text
+    assert text.count("beyond the domain") == text.count("> 10 (beyond the domain)")  # only the censored X_c
     html_page = (quick_reproduction / "report.html").read_text()
     assert html_page.count("data:image/png;base64") >= 10

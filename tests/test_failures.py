@@ -486,3 +486,21 @@ def test_report_never_prints_a_missing_or_nan_measure_as_a_number(tmp_path):
     assert p.returncode == 0, p.stderr
     row = next(r for r in (tmp_path / "report.md").read_text().splitlines() if r.startswith("| 7 "))
     assert "decay to 10 % at NaN (no value) R in the matrix; substrate X_c missing" in row
+
+
+def test_a_worker_that_dies_is_recorded_as_failed(tmp_path):
+    """A case whose process is killed (out of memory, a crash) is a failed
+    case with the exit code, and the sweep exits 1."""
+    study = write_study(tmp_path / "s.toml", {"name": "s", "base": base(),
+                                              "cases": [{"name": "killed", "geometry.h_cell": 0.05}]})
+    proc = subprocess.Popen([sys.executable, "-m", "fibrousx.cli", "sweep", str(study), "--out", str(tmp_path / "out")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not _children(proc.pid) and time.time() < deadline:
+        time.sleep(0.1)
+    os.kill(_children(proc.pid)[0], signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1, stderr
+    assert stderr.startswith("fibrousx: failed: 1 of 1 cases of s failed: killed") and "Traceback" not in stderr
+    res = json.loads((tmp_path / "out" / "killed" / "results.json").read_text())
+    assert res["status"] == "failed" and res["error"].startswith("process exited with code -9")
