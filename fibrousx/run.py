@@ -36,7 +36,7 @@ from mpi4py import MPI
 from fibrousx import measures
 from fibrousx.errors import UserError
 from fibrousx.problem import CellProblem
-from fibrousx.results import read_status, write_json
+from fibrousx.results import UnreadableResults, read_status, write_json
 from fibrousx.solver import ConvergenceError
 
 log = logging.getLogger(__name__)
@@ -138,7 +138,11 @@ def install(work: Path, out: Path, converged: bool):
     """Replace ``out`` by the finished working folder ``work``; if the new run
     failed, earlier converged results move to ``<out>.previous``."""
     if out.exists():
-        if not converged and (read_status(out) or {}).get("status") == "converged":
+        try:
+            earlier = (read_status(out) or {}).get("status")
+        except UnreadableResults:
+            earlier = None
+        if not converged and earlier == "converged":
             previous = out.with_name(out.name + ".previous")
             shutil.rmtree(previous, ignore_errors=True)
             out.rename(previous)

@@ -33,12 +33,14 @@ import copy
 import csv
 import ctypes
 import fcntl
+import glob
 import io
 import itertools
 import json
 import logging
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -270,6 +272,8 @@ def _run_in_processes(todo, out, workers, fields, n_cases, t0):
             for item in [r for r in running if r[2].poll() is not None]:
                 running.remove(item)
                 name, d, proc = item
+                for stale in out.glob(f".{glob.escape(name)}.running-*"):  # a worker killed mid-run
+                    shutil.rmtree(stale, ignore_errors=True)
                 res = _status(out / name)
                 if not res or res.get("case_hash") != Case.from_dict(d).hash():  # died before writing its results
                     res = {"status": "failed", "case": {"name": name},

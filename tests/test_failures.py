@@ -504,3 +504,4 @@ def test_a_worker_that_dies_is_recorded_as_failed(tmp_path):
     assert stderr.startswith("fibrousx: failed: 1 of 1 cases of s failed: killed") and "Traceback" not in stderr
     res = json.loads((tmp_path / "out" / "killed" / "results.json").read_text())
     assert res["status"] == "failed" and res["error"].startswith("process exited with code -9")
+    assert not list((tmp_path / "out").glob(".killed.running-*"))
