@@ -398,6 +398,7 @@ def main(argv=None):
             print(f"fibrousx: internal error (a bug), {type(exc).__name__}: {exc}; the traceback is in {path}",
                   file=sys.stderr, flush=True)
         if not agreed:  # the safety net: other ranks may wait in a collective
+            time.sleep(1)  # lets mpirun forward the message before it kills the job
             MPI.COMM_WORLD.Abort(EXIT_INTERNAL)
         return EXIT_INTERNAL
     finally:

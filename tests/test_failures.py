@@ -505,3 +505,30 @@ def test_a_worker_that_dies_is_recorded_as_failed(tmp_path):
     res = json.loads((tmp_path / "out" / "killed" / "results.json").read_text())
     assert res["status"] == "failed" and res["error"].startswith("process exited with code -9")
     assert not list((tmp_path / "out").glob(".killed.running-*"))
+
+
+def test_a_bug_on_one_rank_inside_collective_code_ends_every_rank(tmp_path):
+    """The safety net behind the agreed checks: a bug raised on rank 1 while
+    rank 0 waits in a collective (the measures) ends the job through
+    MPI.Abort with exit code 3 and the log named, instead of hanging."""
+    script = tmp_path / "script.py"
+    script.write_text(textwrap.dedent(f"""
+        import sys
+        from mpi4py import MPI
+        import fibrousx.cli, fibrousx.run
+        plain = fibrousx.run.measure
+        def measure(case, problem):
+            if MPI.COMM_WORLD.rank == 1:
+                raise ZeroDivisionError("a bug on rank 1")
+            return plain(case, problem)
+        fibrousx.run.measure = measure
+        sys.exit(fibrousx.cli.main(["run", {str(write_case(tmp_path / "ok.toml", case_dict("c")))!r},
+                                    "--out", {str(tmp_path / "out")!r}, "--no-fields"]))
+    """))
+    p = mpirun(script, timeout=120)
+    assert p.returncode == 3, p.stderr  # 124: the timeout, a hang
+    message = next((line for line in p.stderr.splitlines() if line.startswith("fibrousx: ")), p.stderr + p.stdout)
+    assert message.startswith("fibrousx: internal error (a bug), ZeroDivisionError: a bug on rank 1; the traceback is in ")
+    log = Path(message.rsplit(" ", 1)[-1])
+    assert 'raise ZeroDivisionError("a bug on rank 1")' in log.read_text()
+    assert not (tmp_path / "out").exists()  # nothing half-done stands as results
