@@ -108,6 +108,7 @@ def cmd_run(args):
 
 def cmd_sweep(args):
     from fibrousx import sweep
+    from fibrousx.results import read_status
     from fibrousx.run import case_folder
 
     study = sweep.load(args.study, quick=args.quick)
@@ -117,6 +118,11 @@ def cmd_sweep(args):
                      ranks_per_case=args.ranks_per_case or settings.get("ranks_per_case", 1), fields=args.fields)
     failed = [r["case"] for r in rows if r["status"] != "converged"]
     log.info("%d of %d cases converged; wrote %s", len(rows) - len(failed), len(rows), out / "table.csv")
+    bugs = [name for name in failed if "traceback" in (read_status(out / name) or {})]
+    if bugs:
+        _say(f"fibrousx: internal error (a bug) in {len(bugs)} of {len(rows)} cases of {study['name']}: "
+             f"{', '.join(bugs)}; the tracebacks are in {out}/<case>/run.log")
+        return EXIT_INTERNAL
     if failed:
         _say(f"fibrousx: failed: {len(failed)} of {len(rows)} cases of {study['name']} failed: {', '.join(failed)} "
              f"(errors in {out / 'table.csv'})")

@@ -532,3 +532,28 @@ def test_a_bug_on_one_rank_inside_collective_code_ends_every_rank(tmp_path):
     log = Path(message.rsplit(" ", 1)[-1])
     assert 'raise ZeroDivisionError("a bug on rank 1")' in log.read_text()
     assert not (tmp_path / "out").exists()  # nothing half-done stands as results
+
+
+def test_a_bug_in_one_case_of_a_sweep_exits_3(tmp_path):
+    """The sweep goes on past a case that hits a bug (a measure raising in
+    the worker process, injected through sitecustomize), records it with its
+    traceback, and exits 3 naming the case."""
+    (tmp_path / "inject").mkdir()
+    (tmp_path / "inject" / "sitecustomize.py").write_text(textwrap.dedent("""
+        import fibrousx.run
+        plain = fibrousx.run.measure
+        def measure(case, problem):
+            if case.name == "buggy":
+                raise ZeroDivisionError("injected bug")
+            return plain(case, problem)
+        fibrousx.run.measure = measure
+    """))
+    study = write_study(tmp_path / "s.toml", {"name": "s", "base": base(),
+                                              "cases": [{"name": "ok"}, {"name": "buggy"}]})
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path / "inject"), os.environ.get("PYTHONPATH", "")])}
+    p = cli("sweep", study, "--out", tmp_path / "out", env=env)
+    assert p.returncode == 3, p.stderr
+    line = one_sentence(p, "fibrousx: internal error (a bug) in 1 of 2 cases of s: buggy; the tracebacks are in ")
+    assert line.endswith(f"{tmp_path / 'out'}/<case>/run.log")
+    assert 'raise ZeroDivisionError("injected bug")' in (tmp_path / "out" / "buggy" / "run.log").read_text()
+    assert json.loads((tmp_path / "out" / "ok" / "results.json").read_text())["status"] == "converged"
