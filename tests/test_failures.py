@@ -284,11 +284,19 @@ def test_second_sweep_in_the_same_folder_is_refused(tmp_path):
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [".lock"]
 
 
-def _children(pid):
+def _children(pid, command="fibrousx.cli run"):
+    """The child processes of ``pid`` that run ``command`` (a forked child
+    still runs its parent's command line until it execs)."""
+    def runs(child):
+        try:
+            return command in Path(f"/proc/{child}/cmdline").read_text().replace("\0", " ")
+        except FileNotFoundError:
+            return False
     try:
-        return [int(c) for t in Path(f"/proc/{pid}/task").iterdir() for c in (t / "children").read_text().split()]
+        kids = [int(c) for t in Path(f"/proc/{pid}/task").iterdir() for c in (t / "children").read_text().split()]
     except FileNotFoundError:
         return []
+    return [c for c in kids if runs(c)]
 
 
 def _alive(pid):
@@ -310,7 +318,7 @@ def test_killing_the_sweep_stops_its_workers(tmp_path, sig):
     workers = _children(proc.pid)
     assert len(workers) == 2
     proc.send_signal(sig)
-    proc.wait(timeout=30)
+    assert proc.wait(timeout=30) in (-signal.SIGKILL, 128 + signal.SIGTERM)  # the sweep stopped, it did not finish
     deadline = time.time() + 10
     while any(map(_alive, workers)) and time.time() < deadline:
         time.sleep(0.1)
