@@ -170,8 +170,8 @@ def expand(study: dict) -> list[tuple[str, dict, dict]]:
     names = [n for n, _, _ in out]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
-        raise CaseError(f"study: more than one case is named {', '.join(map(repr, twice))}; "
-                        "give each entry of [[cases]] its own name")
+        raise CaseError(f"study: more than one case is named {', '.join(map(repr, twice))}; give each entry "
+                        "of [[cases]] its own name and each grid key distinct values (no two cases of the same name)")
     return out
 
 

@@ -506,10 +506,12 @@ def test_command_probe(tmp_path, monkeypatch, capsys, no_work, argv, fragments):
     argv = _argv(argv, tmp_path)
     if "--out" not in argv and argv[0] in ("curve", "network"):
         argv += ["--out", str(tmp_path / "out")]
-    with pytest.raises(SystemExit) as info:
-        main(argv)
+    try:  # argparse's errors exit from inside; main() returns the code of the others
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
     err = capsys.readouterr().err.strip()
-    assert info.value.code == 2, (info.value.code, err)
+    assert code == 2, (code, err)
     last = err.splitlines()[-1] if err else ""
     assert last.startswith("fibrousx") and "error" in last, err
     _one_sentence(last, fragments)
