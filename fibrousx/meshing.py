@@ -1,13 +1,22 @@
 """gmsh → DOLFINx meshes, cached by their parameters.
 
 The mesh of a :mod:`fibrousx.geometry` object is generated once on rank 0
-into ``meshes/cache/<Type>-<hash>.msh`` (the hash covers every parameter and
-the gmsh version) and read back, partitioned, on the communicator.
+into ``CACHE/<Type>-<hash>.msh`` and read back, partitioned, on the
+communicator.  The hash covers every parameter, the gmsh version and the
+source of the builder (the geometry's classes and :func:`generate`), so a
+changed builder never reuses a stale mesh.  ``CACHE`` is
+``$FIBROUSX_MESH_CACHE``, else ``$XDG_CACHE_HOME/fibrousx/meshes`` (default
+``~/.cache/fibrousx/meshes``): never inside the checkout.
+
+Folders in ``PINNED`` hold fixed meshes (the tests' committed ``meshes/``),
+found by the parameters alone, ``<Type>-<parameter hash>.msh``, before the
+cache: their numbers do not move with the gmsh version.
 """
 
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import os
 from dataclasses import dataclass
@@ -15,7 +24,18 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-CACHE = Path(os.environ.get("FIBROUSX_MESH_CACHE", Path(__file__).resolve().parents[1] / "meshes" / "cache"))
+
+
+def default_cache() -> Path:
+    """Where generated meshes are kept (see the module docstring)."""
+    if os.environ.get("FIBROUSX_MESH_CACHE"):
+        return Path(os.environ["FIBROUSX_MESH_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "fibrousx" / "meshes"
+
+
+CACHE = default_cache()
+#: Folders of fixed meshes searched (by parameter hash) before the cache.
+PINNED: list[Path] = []
 
 
 @dataclass
@@ -46,11 +66,29 @@ class Mesh:
         }
 
 
-def _key(geometry) -> str:
+def _hash(data) -> str:
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def builder_hash(geometry) -> str:
+    """Hash of the code that turns ``geometry`` into a mesh: the source of its
+    classes (from :class:`~fibrousx.geometry.Geometry` down) and of :func:`generate`."""
+    from fibrousx.geometry import Geometry
+
+    classes = [c for c in type(geometry).__mro__ if issubclass(c, Geometry)]
+    return _hash([inspect.getsource(c) for c in classes] + [inspect.getsource(generate)])
+
+
+def parameter_key(geometry) -> str:
+    """Hash of the geometry's parameters alone (the name of a pinned mesh)."""
+    return _hash(geometry.parameters())
+
+
+def cache_key(geometry) -> str:
+    """Hash of the parameters, the gmsh version and the builder's code."""
     import gmsh
 
-    text = json.dumps({**geometry.parameters(), "gmsh": gmsh.__version__}, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return _hash({**geometry.parameters(), "gmsh": gmsh.__version__, "builder": builder_hash(geometry)})
 
 
 def generate(geometry, path: Path):
@@ -81,7 +119,9 @@ def mesh(geometry, comm=MPI.COMM_WORLD) -> Mesh:
     """The (cached) mesh of ``geometry`` on ``comm``."""
     from fibrousx import compat
 
-    path = CACHE / f"{type(geometry).__name__}-{_key(geometry)}.msh"
+    name = type(geometry).__name__
+    pinned = [d / f"{name}-{parameter_key(geometry)}.msh" for d in PINNED]
+    path = next((p for p in pinned if p.exists()), CACHE / f"{name}-{cache_key(geometry)}.msh")
     error = None
     if comm.rank == 0 and not path.exists():
         try:

@@ -1,8 +1,19 @@
+"""Shared fixtures.  Tests never write into the checkout: the mesh cache is a
+session-wide temporary folder (committed meshes/ are read, pinned, never
+written), every test runs in its own tmp_path, and the session fails if a file
+of the checkout was created or changed."""
+
+import os
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+
+TOP = Path(__file__).resolve().parents[1]
+#: Small committed meshes for the tolerance tests (meshes/make_test_meshes.py).
+COMMITTED_MESHES = TOP / "meshes"
 
 
 @pytest.fixture
@@ -32,3 +43,56 @@ def _no_stray_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         yield
+
+
+@pytest.fixture(scope="session", autouse=True)
+def mesh_cache(tmp_path_factory):
+    """A temporary mesh cache shared by the session (and, through the
+    environment, by the fibrousx processes tests start); meshes/ pinned."""
+    from fibrousx import meshing
+
+    cache = tmp_path_factory.mktemp("mesh-cache")
+    saved = meshing.CACHE, list(meshing.PINNED), os.environ.get("FIBROUSX_MESH_CACHE")
+    meshing.CACHE, meshing.PINNED[:] = cache, [COMMITTED_MESHES]
+    os.environ["FIBROUSX_MESH_CACHE"] = str(cache)
+    yield cache
+    meshing.CACHE, meshing.PINNED[:] = saved[0], saved[1]
+    if saved[2] is None:
+        os.environ.pop("FIBROUSX_MESH_CACHE")
+    else:
+        os.environ["FIBROUSX_MESH_CACHE"] = saved[2]
+
+
+@pytest.fixture(autouse=True)
+def _run_in_tmp_path(tmp_path, monkeypatch):
+    """The working directory of every test is its tmp_path, not the checkout."""
+    monkeypatch.chdir(tmp_path)
+
+
+def checkout_files():
+    """{path: (size, mtime)} of the checkout's files, as `git status` would
+    see them (no git inside the stack): caches and build products left out."""
+    out = {}
+    for root, dirs, files in os.walk(TOP):
+        dirs[:] = [d for d in dirs if d not in (".git", "__pycache__", ".pytest_cache") and not d.endswith(".egg-info")]
+        for name in files:
+            path = Path(root, name)
+            if path.suffix != ".pyc" and name != ".git":
+                st = path.stat()
+                out[str(path.relative_to(TOP))] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+def pytest_sessionstart(session):
+    session.config._checkout_before = checkout_files()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    before = getattr(session.config, "_checkout_before", None)
+    if before is None:
+        return
+    after = checkout_files()
+    changed = sorted(k for k in after if before.get(k) != after[k]) + sorted(set(before) - set(after))
+    if changed:
+        print(f"\nthe tests wrote into the checkout {TOP}: {', '.join(changed[:20])}")
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED

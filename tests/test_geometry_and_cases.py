@@ -54,11 +54,71 @@ def test_named_boundaries_cover_the_mesh():
     assert length == pytest.approx(quarter, rel=1e-3)
 
 
-def test_mesh_is_cached_by_parameters():
+def test_mesh_is_cached_by_parameters_and_builder(mesh_cache, monkeypatch):
+    """Into the session's temporary cache, keyed by the parameters and by the
+    builder's source: a changed builder never reuses a stale mesh."""
     g = CellInMatrix(L=8.0, h_cell=0.2)
     first = meshing.mesh(g).path
-    assert first.exists() and meshing.mesh(g).path == first
+    assert first.parent == mesh_cache and first.exists() and meshing.mesh(g).path == first
     assert meshing.mesh(CellInMatrix(L=8.0, h_cell=0.25)).path != first
+    monkeypatch.setattr(meshing.inspect, "getsource", lambda obj: "changed builder")
+    assert meshing.cache_key(g) != first.stem.split("-")[1]
+
+
+def test_default_mesh_cache_is_outside_the_checkout(monkeypatch, tmp_path):
+    from conftest import TOP
+
+    monkeypatch.delenv("FIBROUSX_MESH_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert meshing.default_cache() == tmp_path / "fibrousx" / "meshes"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert TOP not in meshing.default_cache().parents
+
+
+def _committed():
+    import json
+
+    from conftest import COMMITTED_MESHES
+
+    manifest = json.loads((COMMITTED_MESHES / "manifest.json").read_text())
+    return [(COMMITTED_MESHES / name, entry) for name, entry in sorted(manifest.items())]
+
+
+@pytest.mark.parametrize("path, entry", _committed(), ids=lambda v: getattr(v, "name", ""))
+def test_committed_mesh_is_what_the_builder_gives(path, entry, tmp_path):
+    """Each committed mesh is named by its parameters and was made by today's
+    builder (else: stack/run python3 meshes/make_test_meshes.py); with the
+    same gmsh version, regenerating it gives the same nodes and elements up
+    to node order.  Small: 11–81 kB each, 245 kB together."""
+    import gmsh
+
+    from fibrousx.geometry import GEOMETRIES
+
+    params = dict(entry["parameters"])
+    geometry = GEOMETRIES[params.pop("type")](**params)
+    assert path.name == f"{type(geometry).__name__}-{meshing.parameter_key(geometry)}.msh"
+    assert entry["builder"] == meshing.builder_hash(geometry), "builder changed: run meshes/make_test_meshes.py"
+    assert path.stat().st_size < 100e3
+    if entry["gmsh"] != gmsh.__version__:
+        pytest.skip(f"made with gmsh {entry['gmsh']}, this is {gmsh.__version__}")
+    meshing.generate(geometry, tmp_path / "again.msh")
+
+    def content(p):
+        gmsh.initialize(["-noenv"], readConfigFiles=False)
+        gmsh.option.setNumber("General.Terminal", 0)
+        try:
+            gmsh.open(str(p))
+            tags, x, _ = gmsh.model.mesh.getNodes()
+            x = x.reshape(-1, 3)
+            where = dict(zip(tags, map(tuple, np.round(x, 12))))
+            types, _, nodes = gmsh.model.mesh.getElements(geometry.dim)
+            cells = sorted(tuple(sorted(where[n] for n in c)) for t, ns in zip(types, nodes)
+                           for c in ns.reshape(-1, gmsh.model.mesh.getElementProperties(t)[3]))
+            return sorted(where.values()), cells
+        finally:
+            gmsh.finalize()
+
+    assert content(path) == content(tmp_path / "again.msh")
 
 
 def test_contraction_from_volume():
