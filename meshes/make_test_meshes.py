@@ -32,7 +32,7 @@ GEOMETRIES = [
     shell(20.0, 0.4, 0.8), shell(20.0, 0.2, 0.4), shell(20.0, 0.1, 0.2),  # mesh convergence, finite strain
     shell(50.0, 0.1, 0.2),  # App. C and E exponents
     shell(10.0, 0.1, 0.2),  # Lamé
-    CellInMatrix(L=4.0, dim=3, outer="sphere", order=1, h_cell=0.35, growth=0.5, h_max=1.0),  # 3D, MPI
+    CellInMatrix(L=4.0, dim=3, outer="sphere", order=2, h_cell=0.35, growth=0.5, h_max=1.0),  # 3D, MPI
 ]
 
 

@@ -63,6 +63,16 @@ def mesh_cache(tmp_path_factory):
         os.environ["FIBROUSX_MESH_CACHE"] = saved[2]
 
 
+def committed(geometry):
+    """``geometry``, after checking that its mesh is one of the committed ones
+    (so a test's measured numbers do not move with gmsh)."""
+    from fibrousx import meshing
+
+    name = f"{type(geometry).__name__}-{meshing.parameter_key(geometry)}.msh"
+    assert (COMMITTED_MESHES / name).exists(), f"{name} is not committed: add it to meshes/make_test_meshes.py"
+    return geometry
+
+
 @pytest.fixture(autouse=True)
 def _run_in_tmp_path(tmp_path, monkeypatch):
     """The working directory of every test is its tmp_path, not the checkout."""
