@@ -1,5 +1,9 @@
 """Finite-element assembly of the energy forms, serially and under MPI: a
-homogeneous deformation gives Π = W(F)|Ω| and no interior residual."""
+homogeneous deformation gives Π = W(F)|Ω| and no interior residual (the
+stress is uniform, so only the boundary dofs carry forces), P1 and P2 (edge
+dofs included).  Measured, serially and on two ranks: energy within 3e-16 …
+1.8e-14 of W(F)|Ω| (tolerance 5e-14), interior residual 3e-16 … 1.3e-13 of
+the largest boundary force (tolerance 4e-13): round-off."""
 
 import numpy as np
 import pytest
@@ -34,15 +38,20 @@ def test_homogeneous_deformation(material, degree):
     sym, _ = with_constants(material, mesh)
     energy, residual, _ = hyperelastic_forms(sym, u)
     total = comm.allreduce(dolfinx.fem.assemble_scalar(compat.form(energy)), op=MPI.SUM)
-    assert total == pytest.approx(float(pointwise.strain_energy(material, F0)), rel=1e-12)
+    exact = float(pointwise.strain_energy(material, F0))
+    print(f"energy {abs(total / exact - 1):.1e} off W(F)|Ω|", end="; ")
+    assert total == pytest.approx(exact, rel=5e-14)
 
     b = dolfinx.fem.petsc.assemble_vector(compat.form(residual))
     b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-    boundary = dolfinx.mesh.locate_entities_boundary(mesh, 0, lambda x: np.full(x.shape[1], True))
-    bdofs = dolfinx.fem.locate_dofs_topological(V, 0, boundary)
-    interior = np.setdiff1d(np.arange(V.dofmap.index_map.size_local), bdofs[bdofs < V.dofmap.index_map.size_local])
-    values = b.array.reshape(-1, 3)
-    if degree == 1:  # with P2 edge dofs on the boundary also touch it
-        worst = comm.allreduce(np.abs(values[interior]).max(initial=0.0), op=MPI.MAX)
-        assert worst < 1e-12 * material.E_b
+    fdim = mesh.topology.dim - 1
+    mesh.topology.create_connectivity(fdim, fdim + 1)
+    bdofs = dolfinx.fem.locate_dofs_topological(V, fdim, dolfinx.mesh.exterior_facet_indices(mesh.topology))
+    owned = V.dofmap.index_map.size_local
+    interior = np.setdiff1d(np.arange(owned), bdofs[bdofs < owned])  # every dof whose basis vanishes on ∂Ω
+    worst = comm.allreduce(np.abs(b.array.reshape(-1, 3)[interior]).max(initial=0.0), op=MPI.MAX)
+    largest = comm.allreduce(np.abs(b.array).max(initial=0.0), op=MPI.MAX)
+    print(f"interior residual {worst / largest:.1e} of the boundary's")
+    assert comm.allreduce(len(interior), op=MPI.SUM) > 0
+    assert worst < 4e-13 * largest
     b.destroy()
