@@ -106,3 +106,36 @@ def pytest_sessionfinish(session, exitstatus):
     if changed:
         print(f"\nthe tests wrote into the checkout {TOP}: {', '.join(changed[:20])}")
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def appendix_b_curve(material, mode, strain):
+    """(Cauchy, nominal, lateral stretch) of uniaxial tension or simple shear
+    from the independent numpy law of App. B (fibrousx.verification.appendix_b:
+    Eq. 3 written out, sharing only the 1-D fibre law with fibrousx.materials);
+    the traction-free lateral stretch t (F = diag(1 + ε, t, t)) by bisection
+    (scipy's brentq), not by the Newton iteration of fibrousx.curves."""
+    from scipy.optimize import brentq
+
+    from fibrousx.verification import appendix_b as ab
+
+    law = getattr(material, "fibre_law", None)
+
+    def sigma(F):
+        return ab.material_jacobian(F, material.shear_modulus, material.bulk_modulus, law)[0]
+
+    cauchy, nominal, lateral = [], [], []
+    for e in np.atleast_1d(strain):
+        if mode == "shear":
+            F = np.eye(3)
+            F[0, 1] = e
+            s = sigma(F)
+            cauchy.append(s[0, 1])
+            nominal.append(s[0, 1])  # P = J σ F⁻ᵀ, J = 1, (F⁻ᵀ)_22 = 1, (F⁻ᵀ)_12 = 0
+            lateral.append(1.0)
+        else:
+            t = brentq(lambda t: sigma(np.diag([1 + e, t, t]))[1, 1], 0.3, 1.5, xtol=1e-15, rtol=1e-15)
+            s = sigma(np.diag([1 + e, t, t]))
+            cauchy.append(s[0, 0])
+            nominal.append(s[0, 0] * t**2)  # P11 = J σ11 / λ
+            lateral.append(t)
+    return np.array(cauchy), np.array(nominal), np.array(lateral)

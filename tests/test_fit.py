@@ -1,38 +1,52 @@
-"""Fitting (λc, χ, m) to stress–strain data; bad data files."""
+"""Fitting (λc, χ, m) to stress–strain data; bad data files.  The data come
+from the independent numpy law of App. B (tests/conftest.py), not from the
+curves the fit evaluates."""
 
 import numpy as np
 import pytest
+from conftest import appendix_b_curve
 
-from fibrousx import curves, fit
+from fibrousx import fit
 from fibrousx.materials import FibrousWang
 
 
-def synthetic(mat, mode, rng, noise=0.01, n=40, max_strain=0.3):
+def synthetic(mat, mode, rng, noise, n=40, max_strain=0.3):
+    """App. B data with relative Gaussian noise; also returns the noise's rms."""
     strain = np.linspace(0.005, max_strain, n)
-    clean = curves.curve(mat, mode, strain).nominal
-    return fit.Dataset(mode, strain, clean * (1 + noise * rng.standard_normal(n)))
+    clean = appendix_b_curve(mat, mode, strain)[1]
+    noisy = clean * (1 + noise * rng.standard_normal(n))
+    return fit.Dataset(mode, strain, noisy), float(np.sqrt(np.mean((noisy - clean) ** 2)))
 
 
 def test_recovers_known_parameters_from_noisy_data(rng):
+    """Fig. 1c's law with 1 % noise.  Measured |fitted − true| / standard
+    error: 0.11, 0.17, 0.06 (λc, χ, m), asserted < 3 (a 3σ bound); λc
+    7.6e-5 from 1.1 (asserted 2.5e-4); rms residual / noise rms 0.941
+    against the expected √(37/40) = 0.962 (asserted within 0.06)."""
     true = FibrousWang.fig1c()
-    data = [synthetic(true, "uniaxial", rng)]
-    result = fit.fit(data, fixed={"E_b": 2.0, "nu": 0.3}, initial={"lambda_c": 1.05, "chi": 3.0, "m": 3.0})
-    for key in ("lambda_c", "chi", "m"):
-        got, err = result.values[key], result.errors[key]
-        assert err > 0
-        assert abs(got - getattr(true, key)) < 4 * err + 1e-3 * abs(getattr(true, key)), (key, got, err)
-    assert result.values["lambda_c"] == pytest.approx(1.1, abs=0.01)
-    assert result.rms < 0.05 * np.abs(data[0].stress).max()
+    data, noise_rms = synthetic(true, "uniaxial", rng, noise=0.01)
+    result = fit.fit([data], fixed={"E_b": 2.0, "nu": 0.3}, initial={"lambda_c": 1.05, "chi": 3.0, "m": 3.0})
+    z = {key: abs(result.values[key] - getattr(true, key)) / result.errors[key] for key in ("lambda_c", "chi", "m")}
+    print(f"fitted {result.values}, errors {result.errors}, z {z}, rms {result.rms:.4g} vs noise {noise_rms:.4g}")
+    assert max(z.values()) < 3
+    assert result.values["lambda_c"] == pytest.approx(1.1, abs=2.5e-4)
+    assert abs(result.rms / noise_rms - np.sqrt(37 / 40)) < 0.06
 
 
 def test_joint_uniaxial_and_shear_fit(rng):
+    """Fig. 1d's law, uniaxial and shear data (0.5 % noise), E_b free too.
+    Measured: λc 4.4e-4 from 1.05 (asserted 1.3e-3), E_b 2.0 % from 10
+    (asserted 6 %); |fitted − true| / standard error 0.7, 0.7, 0.24, 0.8
+    (λc, χ, m, E_b), asserted < 3."""
     true = FibrousWang.fig1d()
-    data = [synthetic(true, "uniaxial", rng, noise=0.005, max_strain=0.5),
-            synthetic(true, "shear", rng, noise=0.005, max_strain=0.5)]
+    data = [synthetic(true, mode, rng, noise=0.005, max_strain=0.5)[0] for mode in ("uniaxial", "shear")]
     result = fit.fit(data, free=("lambda_c", "chi", "m", "E_b"), fixed={"nu": 0.49},
                      initial={"lambda_c": 1.1, "chi": 1.0, "m": 1.0, "E_b": 5.0})
-    assert result.values["lambda_c"] == pytest.approx(1.05, abs=0.01)
-    assert result.values["E_b"] == pytest.approx(10.0, rel=0.05)
+    z = {key: abs(result.values[key] - getattr(true, key)) / result.errors[key] for key in result.values}
+    print(f"joint fit {result.values}, errors {result.errors}, z {z}")
+    assert result.values["lambda_c"] == pytest.approx(1.05, abs=1.3e-3)
+    assert result.values["E_b"] == pytest.approx(10.0, rel=0.06)
+    assert max(z.values()) < 3
 
 
 def test_csv_round_trip_and_errors(tmp_path):
