@@ -43,43 +43,60 @@ def eqB5_printed(law, lam):
                 + l2 / (1 + m) + (lam - l2) * (l2 - l1) / (1 + n) + 4 * (l2 - lc) ** 2 / (2 + 3 * n + n**2))
 
 
+def relative_error(got, want):
+    """Largest |got − want| relative to the largest |want|."""
+    got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
+    return np.abs(got - want).max() / np.abs(want).max()
+
+
 @pytest.mark.parametrize("law", LAWS)
 def test_derivatives_are_eq4_and_B6(law):
+    """Measured ≤ 4.6e-15 (Eq. 4) and ≤ 6.3e-14 (B6) over the three laws;
+    tolerance 2e-13."""
     lam = np.linspace(0.8, 1.5, 701)
-    assert np.allclose(law.df(lam), [eq4(law, x) for x in lam], rtol=1e-12, atol=1e-14)
-    assert np.allclose(law.d2f(lam), [eqB6(law, x) for x in lam], rtol=1e-12, atol=1e-14)
+    assert relative_error(law.df(lam), [eq4(law, x) for x in lam]) < 2e-13
+    assert relative_error(law.d2f(lam), [eqB6(law, x) for x in lam]) < 2e-13
 
 
 @pytest.mark.parametrize("law", LAWS)
 def test_energy_integrates_to_eq4(law):
+    """Central differences (h = 1e-6) of f and f' against f' and f''.
+    Measured ≤ 1.7e-10 and ≤ 1.4e-8 (round-off ε f/h, and h² times the
+    fourth derivative, large in the narrow transition); tolerances 5e-10 and
+    4e-8."""
     h = 1e-6
     lam = np.linspace(0.8, 1.5, 357)
-    fd = (law.f(lam + h) - law.f(lam - h)) / (2 * h)
-    assert np.allclose(fd, law.df(lam), rtol=1e-6, atol=1e-9)
-    fd2 = (law.df(lam + h) - law.df(lam - h)) / (2 * h)
-    assert np.allclose(fd2, law.d2f(lam), rtol=1e-5, atol=1e-7 * law.E_f)
+    assert relative_error((law.f(lam + h) - law.f(lam - h)) / (2 * h), law.df(lam)) < 5e-10
+    assert relative_error((law.df(lam + h) - law.df(lam - h)) / (2 * h), law.d2f(lam)) < 4e-8
 
 
 @pytest.mark.parametrize("law", LAWS)
 @pytest.mark.parametrize("joint", ["lambda_1", "lambda_2"])
 def test_continuity_at_joints(law, joint):
+    """f, f', f'' across λ1 and λ2 (at x(1 ± 1e-13)): what remains is the
+    slope times the step, measured ≤ 2.9e-14, 2.3e-13, 5.3e-11 E_f over the
+    three laws (tolerances 1e-13, 1e-12, 1.5e-10 E_f; a misprinted branch
+    jumps by O(E_f)); f'' = 0 at λ1 and E_f at λ2 (measured to ≤ 1.1e-13 E_f,
+    tolerance 3e-13 E_f)."""
     x = getattr(law, joint)
     below, above = x * (1 - 1e-13), x * (1 + 1e-13)
-    for fun in (law.f, law.df, law.d2f):
-        assert abs(fun(above) - fun(below)) < 1e-9 * law.E_f
+    for fun, tolerance in ((law.f, 1e-13), (law.df, 1e-12), (law.d2f, 1.5e-10)):
+        assert abs(fun(above) - fun(below)) < tolerance * law.E_f
     expected_d2f = 0.0 if joint == "lambda_1" else law.E_f
-    assert law.d2f(x) == pytest.approx(expected_d2f, abs=1e-12)
+    assert law.d2f(x) == pytest.approx(expected_d2f, abs=3e-13 * law.E_f)
 
 
 def test_printed_B5_is_a_misprint():
     """As printed, B5's transition branch (factor 8) makes f jump at λ2; ours
-    agrees with it below λ1 and above λ2, and is continuous."""
+    agrees with it below λ1 and above λ2 (measured to 1.0e-14, tolerance
+    3e-14) and is continuous; the printed one jumps by 0.875 f(λ2)
+    (asserted > 0.3 f(λ2))."""
     law = LAWS[0]
     l2 = law.lambda_2
     jump = eqB5_printed(law, l2 * (1 + 1e-12)) - eqB5_printed(law, l2 * (1 - 1e-12))
-    assert abs(jump) > 0.1 * law.f(l2)
+    assert abs(jump) > 0.3 * law.f(l2)
     for lam in (0.9, 1.2, 1.4):
-        assert law.f(lam) == pytest.approx(eqB5_printed(law, lam), rel=1e-12, abs=1e-15)
+        assert law.f(lam) == pytest.approx(eqB5_printed(law, lam), rel=3e-14, abs=1e-300)
 
 
 def test_sharp_kink():
@@ -91,14 +108,17 @@ def test_sharp_kink():
 
 
 def test_exponential_D5_D7():
+    """Central differences of D5 and D6 against D6 and D7 away from λ = 1,
+    where f'' jumps: measured 4.2e-11 and 6.9e-11, tolerances 1.5e-10 and
+    2e-10; f''(1⁺) = 4 C_k1 (measured to 3e-12, tolerance 1e-11)."""
     law = Exponential(C_k1=0.7, C_k2=5.0)
     lam = np.linspace(0.7, 1.3, 301)
     h = 1e-6
     inner = lam[np.abs(lam - 1) > 1e-3]  # f'' jumps at λ = 1
-    assert np.allclose((law.f(inner + h) - law.f(inner - h)) / (2 * h), law.df(inner), rtol=1e-6, atol=1e-9)
-    assert np.allclose((law.df(inner + h) - law.df(inner - h)) / (2 * h), law.d2f(inner), rtol=1e-5, atol=1e-8)
+    assert relative_error((law.f(inner + h) - law.f(inner - h)) / (2 * h), law.df(inner)) < 1.5e-10
+    assert relative_error((law.df(inner + h) - law.df(inner - h)) / (2 * h), law.d2f(inner)) < 2e-10
     assert np.all(law.f(lam[lam < 1]) == 0)
-    assert law.d2f(1 + 1e-12) == pytest.approx(4 * law.C_k1)
+    assert law.d2f(1 + 1e-12) == pytest.approx(4 * law.C_k1, rel=1e-11)
 
 
 @pytest.mark.parametrize("law", [*LAWS, Exponential(C_k1=0.7, C_k2=5.0)])

@@ -71,7 +71,8 @@ def test_prestressing_transition_warns_with_the_stress():
         mat = FibrousWang(**{**BASE, "lambda_t": 0.255})
     stated = float(str(rec[0].message).split("sigma = f'(1) I = ")[1].split(" I")[0])
     sigma = pointwise.cauchy_stress(mat, np.eye(3))
-    assert np.allclose(sigma, stated * np.eye(3), rtol=1e-3)
+    # measured 1.2e-4: the warning rounds to 4 digits (≤ 1.6e-4 here); tolerance 2e-4
+    assert np.allclose(sigma, stated * np.eye(3), rtol=2e-4, atol=0)
     assert stated > 0.01 * mat.E_b
 
 
@@ -89,7 +90,8 @@ def test_bulk_alternatives():
 
 def test_febio_card_matches_eq3(rng):
     """FEBio's Shenoy card (mu, k, Ef, lam_c, lam_t, n, m) gives the same
-    stress as Eq. 3 written out here."""
+    stress as Eq. 3 written out here (measured 1.2e-12 of the largest
+    component, tolerance 4e-12)."""
     mat = FibrousWang.from_febio(mu=1.0, k=3.0, Ef=10.0, lam_c=1.05, lam_t=0.02, n=5, m=3)
     law = mat.fibre_law
     for F in [np.diag([1.2, 0.9, 1.0]), np.array([[1.1, 0.3, 0], [0.0, 1.0, 0.1], [0.05, 0, 0.95]])]:
@@ -100,12 +102,15 @@ def test_febio_card_matches_eq3(rng):
         lam = np.sqrt(lam2)
         sigma = 3.0 * (J - 1) * np.eye(3) + 1.0 / J * (Bb - np.trace(Bb) / 3 * np.eye(3))
         sigma += sum(law.df(lam[a]) * lam[a] * np.outer(n[:, a], n[:, a]) for a in range(3)) / J
-        assert np.allclose(pointwise.cauchy_stress(mat, F), sigma, rtol=1e-9, atol=1e-12)
+        assert np.abs(pointwise.cauchy_stress(mat, F) - sigma).max() < 4e-12 * np.abs(sigma).max()
 
 
 @pytest.mark.parametrize("cls", [NeoHookean, LinearElastic, FibrousWang])
 def test_small_strain_limit_is_hooke(cls):
-    """Below λ1 every law is linear elastic with (E_b, ν) at small strain."""
+    """Below λ1 every law is linear elastic with (E_b, ν) at small strain:
+    at a strain of 1e-7 measured 7.5e-8 (neo-Hookean, fibrous) and 2.9e-8
+    (linear: the Cauchy stress of its P) of the largest component, O(strain);
+    tolerance 2.5e-7."""
     kw = dict(E_b=2.0, nu=0.3)
     if cls is FibrousWang:
         kw.update(chi=50.0, lambda_c=1.1, m=3.0)
@@ -113,12 +118,13 @@ def test_small_strain_limit_is_hooke(cls):
     eps = 1e-7 * np.array([[1.0, 0.3, -0.2], [0.3, -0.5, 0.1], [-0.2, 0.1, 0.4]])
     lmbda, mu = 2.0 * 0.3 / (1.3 * 0.4), 2.0 / 2.6
     hooke = lmbda * np.trace(eps) * np.eye(3) + 2 * mu * eps
-    assert np.allclose(pointwise.cauchy_stress(mat, np.eye(3) + eps), hooke, rtol=1e-5, atol=1e-13)
+    assert np.abs(pointwise.cauchy_stress(mat, np.eye(3) + eps) - hooke).max() < 2.5e-7 * np.abs(hooke).max()
 
 
 def test_isochoric_exponential_matches_eq_D3():
     """σ^f = Σ 2 ∂f/∂Ī dev(n_i ⊗ n_i), n_i = F N_i (Eq. D3, with the 1/J of
-    the Cauchy stress)."""
+    the Cauchy stress): measured 1.6e-12 of the largest component,
+    tolerance 5e-12."""
     mat = IsochoricExponential(E_b=1.0, nu=0.3, C_k1=0.5, C_k2=2.0)
     law = mat.fibre_law
     F = np.array([[1.25, 0.1, 0.0], [0.0, 0.9, 0.05], [0.0, 0.0, 0.95]])
@@ -132,7 +138,7 @@ def test_isochoric_exponential_matches_eq_D3():
         nn = np.outer(nvec, nvec)
         sigma_f += 2 * dfdI * (nn - np.trace(nn) / 3 * np.eye(3)) / J
     bulk = pointwise.cauchy_stress(NeoHookean(E_b=1.0, nu=0.3), F)
-    assert np.allclose(pointwise.cauchy_stress(mat, F) - bulk, sigma_f, rtol=1e-10, atol=1e-13)
+    assert np.abs(pointwise.cauchy_stress(mat, F) - bulk - sigma_f).max() < 5e-12 * np.abs(sigma_f).max()
     assert np.count_nonzero([J ** (-1 / 3) * math.sqrt(x) > 1 for x in lam2]) <= 2
 
 

@@ -49,13 +49,17 @@ STATES = {
 
 @pytest.mark.parametrize("state", STATES)
 def test_quadratic_convergence_at_coincident_stretches(state, rng):
+    """Measured: 6, 7, 6, 8 iterations (identity, uniaxial, equibiaxial,
+    spherical) to below 1e-13 E_b; last orders 2.00, 1.98, 1.96, 2.09.
+    Asserted: at most 10 iterations, last order > 1.7 (a Jacobian wrong in the
+    equal-stretch limit gives order 1)."""
     with pytest.warns(UserWarning):  # λ1 < 1: fibres active at F = I as well
         mat = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.02, lambda_t=0.255, m=30.0)
     U_star = STATES[state]
     dU = rng.uniform(-1, 1, (3, 3))
     history = newton(mat, U_star, U_star + 0.01 * (dU + dU.T))
     assert history[-1] < 1e-13, history
-    assert len(history) <= 8, history
+    assert len(history) <= 10, history
     # observed order of the last steps that are above round-off
     r = history[history > 1e-12]
     orders = np.log(r[2:] / r[1:-1]) / np.log(r[1:-1] / r[:-2])

@@ -12,14 +12,19 @@ from fibrousx.kinematics import principal_stretches_numpy
 from fibrousx.materials import FibrousWang, PrincipalExponential
 from fibrousx.verification import appendix_b as ab
 
-#: Bound on the relative stress and tangent errors where the principal
-#: stretches are distinct (smallest gap ≥ GAP) and where they coincide exactly
-#: (measured: ≤ 3e-9 and ≤ 4e-10).
+#: Bound on the relative stress and tangent errors against App. B where the
+#: principal stretches are distinct (smallest gap ≥ GAP): measured ≤ 3.9e-9
+#: (stress) and ≤ 2.9e-9 (tangent) over the four materials.
 TOL = 1e-8
 GAP = 1e-2
-#: Bound for nearly coincident stretches (gaps 1e-4 to 1e-2), where the
-#: trigonometric eigenvalue formula is ill-conditioned (measured ≤ 8.5e-8).
-TOL_NEAR = 1e-7
+#: The same against central differences of P (h = 1e-7): measured ≤ 7.4e-9.
+TOL_FD = 2e-8
+#: Nearly coincident stretches (gaps 1e-4 to 1e-2), where the trigonometric
+#: eigenvalue formula is ill-conditioned: measured ≤ 8.7e-8 (App. B) and
+#: ≤ 4.7e-8 (differences).
+TOL_NEAR = 2e-7
+#: Exactly coincident stretches (the special states): measured ≤ 7.3e-9.
+TOL_COINCIDENT = 2e-8
 
 MATERIALS = {
     "wide transition, m=1.4": FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.1, lambda_t=0.1, m=1.4),
@@ -104,7 +109,7 @@ def test_random_deformations_against_central_differences(name, rng):
     A = pointwise.first_elasticity(mat, Fs)
     err = np.linalg.norm((A - A_fd).reshape(len(Fs), -1), axis=1) / np.linalg.norm(A.reshape(len(Fs), -1), axis=1)
     gap = np.diff(np.sort(principal_stretches_numpy(Fs), axis=1), axis=1).min(axis=1)
-    assert err[gap >= GAP].max() < TOL, f"max error {err[gap >= GAP].max():.2e}"
+    assert err[gap >= GAP].max() < TOL_FD, f"max error {err[gap >= GAP].max():.2e}"
     assert err.max() < TOL_NEAR, f"max error {err.max():.2e}"
 
 
@@ -116,25 +121,27 @@ def test_coincident_stretches(name, state, rng):
         pytest.skip("f'' of Eq. D7 jumps at λ = 1: the tangent at F = I is one-sided")
     Q = Rotation.random(random_state=rng).as_matrix()
     es, et = errors(mat, np.array([SPECIAL[state], Q @ SPECIAL[state] @ Q.T]))
-    assert es.max() < TOL and et.max() < TOL, (es, et)
+    assert es.max() < TOL_COINCIDENT and et.max() < TOL_COINCIDENT, (es, et)
 
 
 def test_coincident_stretches_at_a_joint():
     """Two equal stretches exactly at λ2, where f''' jumps: the regularised
     stretches split by ~ε there, so the equal-stretch limit becomes a divided
-    difference of f' across the joint, off by O(ε Δf''') (measured 4.2e-6)."""
+    difference of f' across the joint, off by O(ε Δf''') (measured 4.2e-6,
+    tolerance 1e-5; the stress 5.0e-11, tolerance 1.5e-10)."""
     mat = MATERIALS["wide transition, m=1.4"]
     es, et = errors(mat, np.array([np.diag([1.15, 1.15, 0.8])]))
-    assert es.max() < TOL and et.max() < 1e-5, (es, et)
+    assert es.max() < 1.5e-10 and et.max() < 1e-5, (es, et)
 
 
 def test_prestressed_reference_state_tangent():
     """λ1 < 1 puts fibres in tension at F = I, where all three stretches
-    coincide: the equal-stretch limit B4 is what the tangent must contain."""
+    coincide: the equal-stretch limit B4 is what the tangent must contain
+    (measured: stress 1.6e-11, tangent 9.8e-11; tolerance 3e-10)."""
     with pytest.warns(UserWarning):
         mat = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.02, lambda_t=0.255, m=30.0)
     es, et = errors(mat, np.array([np.eye(3), np.diag([1.05, 1.05, 1.0])]))
-    assert es.max() < TOL and et.max() < TOL, (es, et)
+    assert es.max() < 3e-10 and et.max() < 3e-10, (es, et)
 
 
 AXI_COMPONENTS = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)]
@@ -144,7 +151,8 @@ AXI_COMPONENTS = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)]
                                np.array([[1.2, 0.1, 0], [0.05, 0.9, 0], [0, 0, 1.1]])])
 def test_axisymmetric_stretches_and_tangent(F):
     """The 2×2-block + hoop eigenvalues: stress exact, and the tangent on the
-    components an axisymmetric problem varies (rz block and hoop)."""
+    components an axisymmetric problem varies (rz block and hoop).  Measured
+    ≤ 1.4e-11 (stress) and ≤ 4.6e-11 (tangent); tolerance 1.5e-10."""
     with pytest.warns(UserWarning):
         mat = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.02, lambda_t=0.255, m=30.0)
     s = pointwise.cauchy_stress(mat, F, axisymmetric=True)
@@ -153,8 +161,8 @@ def test_axisymmetric_stretches_and_tangent(F):
     Ar = ab.first_elasticity_from_jacobian(F, Cr, sr)
     M = np.array([[A[i, j, k, l] for (k, l) in AXI_COMPONENTS] for (i, j) in AXI_COMPONENTS])
     Mr = np.array([[Ar[i, j, k, l] for (k, l) in AXI_COMPONENTS] for (i, j) in AXI_COMPONENTS])
-    assert np.linalg.norm(s - sr) / max(np.linalg.norm(sr), 1.0) < TOL
-    assert np.linalg.norm(M - Mr) / np.linalg.norm(Mr) < TOL
+    assert np.linalg.norm(s - sr) / max(np.linalg.norm(sr), 1.0) < 1.5e-10
+    assert np.linalg.norm(M - Mr) / np.linalg.norm(Mr) < 1.5e-10
 
 
 def test_principal_stretches_match_numpy(rng):
@@ -177,5 +185,7 @@ def test_principal_stretches_match_numpy(rng):
     got = np.sort(np.asarray(values).reshape(len(Fs), 3), axis=1)
     want = np.sort(principal_stretches_numpy(Fs), axis=1)
     assert np.all(np.isfinite(got))
-    assert np.abs(got - want).max() < 1e-6  # ε = 1e-6 shifts coincident ones by ≤ ε
-    assert np.abs(got - want)[:-2].max() < 1e-9
+    # measured 5.0e-7 (the regularisation ε = 1e-6 shifts coincident ones by ≤ ε; tolerance 1e-6)
+    # and 3.7e-11 without them (tolerance 1.2e-10)
+    assert np.abs(got - want).max() < 1e-6
+    assert np.abs(got - want)[:-2].max() < 1.2e-10
