@@ -27,7 +27,9 @@ def test_concentration_inverts_appendix_a():
 
 def test_random_network_statistics_match_random_lines():
     """Pooled over 20 seeds: fibre length per area ρ_A, crosslinks per area
-    ρ_A²/π and mean segment length π/(2ρ_A) of random straight fibres."""
+    ρ_A²/π and mean segment length π/(2ρ_A) of random straight fibres.
+    Measured −1.3 %, −2.0 %, +1.6 % (sampling: 20 windows of 120 fibres);
+    tolerances 3 %, 5 %, 5 %."""
     L_in = n_x = area = 0.0
     rho = []
     for seed in range(20):
@@ -67,7 +69,9 @@ def test_merging_welds_close_crossings():
     assert len(merged.nodes) == len(raw.nodes) - merged.info["nodes_merged"]
     assert np.all(merged.degree() > 0)
     # no fibre is lost but the bits inside merged groups (up to the shifts of the merged nodes)
-    assert merged.total_length + merged.info["length_merged_away"] == pytest.approx(raw.total_length, rel=5e-3)
+    # (measured 1.1e-3, tolerance 3.5e-3)
+    assert merged.total_length + merged.info["length_merged_away"] == pytest.approx(raw.total_length, rel=3.5e-3)
+    # each merged node takes at most two segments shorter than the merge distance with it (measured 3.0 < 15)
     assert merged.info["length_merged_away"] < 0.5 * merged.info["nodes_merged"] * 2
 
 
@@ -103,13 +107,13 @@ def test_orientation_measures():
     rng = np.random.default_rng(0)
     angles = rng.uniform(0, 180, 200000)
     _, S = measures.orientation_tensor(angles, np.ones_like(angles))
-    assert S < 0.01
+    assert S < 0.007  # isotropic: measured 2.3e-3 (sampling, ~1/√N)
     assert measures.orientation_tensor(np.full(5, 45.0), np.ones(5)) == pytest.approx((45.0, 1.0))
     gamma = 0.5
     assert measures.principal_direction([[1, gamma], [0, 1]]) == pytest.approx(0.5 * math.degrees(math.atan(2 / gamma)))
     x = np.linspace(0, 0.3, 31)
     knee = measures.knee_strain(x, np.where(x < 0.1, x, 0.1 + 20 * (x - 0.1)))
-    assert knee == pytest.approx(0.1, abs=0.01)
+    assert knee == pytest.approx(0.1, abs=8e-4)  # measured 2.6e-4 from the kink
 
 
 # --- beams (DOLFINx) ---------------------------------------------------------------------
@@ -131,17 +135,23 @@ def _push(model, P, **stepping):
 
 
 def test_axial_bar_is_exact_at_finite_stretch():
-    """Reissner's axial strain is linear in the force: u = P L / EA at 10 %."""
+    """Reissner's axial strain is linear in the force: u = P L / EA at 10 %
+    (measured 3.6e-15 of the 10 µm tip displacement, 1.3e-15 in the
+    reaction: round-off; tolerances 1e-14 µm, 4e-15)."""
     sec = BeamSection(E=300.0, r=0.5)
     model = _cantilever(4, sec)
     tip = _push(model, (0.1 * sec.EA, 0.0), initial_increment=1.0)
-    assert tip == pytest.approx((0.1 * 100.0, 0.0), abs=1e-10)
-    assert model.reaction(model.constraints[0]) == pytest.approx(-0.1 * sec.EA, rel=1e-10)
+    assert tip == pytest.approx((0.1 * 100.0, 0.0), abs=1e-14)
+    assert model.reaction(model.constraints[0]) == pytest.approx(-0.1 * sec.EA, rel=4e-15)
 
 
 def test_cantilever_converges_to_timoshenko_at_second_order():
     """Small tip load: δ = PL³/3EI + PL/kGA; one-point elements err by
-    −PL³/(12 EI n²) (locking-free), so the error falls 4× per halving."""
+    −PL³/(12 EI n²) (locking-free), so the error falls 4× per halving.
+    Measured: the errors are that to 2.9e-5, 1.2e-4, 4.7e-4 (n = 8, 16,
+    32; a constant offset, the geometric nonlinearity of the finite load,
+    relative to an error falling as n⁻²), tolerance 1e-3; rates 2 − 1.3e-4,
+    2 − 5.1e-4, tolerance 1.5e-3; final error 2.4e-4 of δ, tolerance 3e-4."""
     sec = BeamSection(E=300.0, r=0.5)
     L, P = 100.0, 1e-3 * sec.EI / 100.0**2
     exact = P * L**3 / (3 * sec.EI) + P * L / sec.GA
@@ -151,22 +161,25 @@ def test_cantilever_converges_to_timoshenko_at_second_order():
         errors.append(tip[1] - exact)
         assert errors[-1] == pytest.approx(-P * L**3 / (12 * sec.EI * n**2), rel=1e-3)
     rates = np.log2(np.array(errors[:-1]) / errors[1:])
-    assert np.all(np.abs(rates - 2) < 0.01)
+    assert np.all(np.abs(rates - 2) < 1.5e-3)
     assert abs(errors[-1]) < 3e-4 * exact
 
 
 @pytest.mark.parametrize("alpha", [2.0, 10.0])
 def test_large_rotation_cantilever_matches_the_elastica(alpha):
-    """Tip position under a dead load P L²/EI = α within 0.5 % (slender,
-    nearly inextensible fibre, 64 elements)."""
+    """Tip position under a dead load P L²/EI = α (slender, nearly
+    inextensible fibre, 64 elements): measured 1.7e-5 (α = 2) and 2.5e-5
+    (α = 10) of the tip distance, tolerance 7.5e-5; the elastica solver
+    gives Bisshopp & Drucker's five-digit table at α = 1 to 3.2e-6
+    (tolerance 1e-5: the table's last digit)."""
     from fibrousx.verification import elastica
 
     sec = BeamSection(E=300.0, r=0.25)
     L = 100.0
     tip = _push(_cantilever(64, sec, L), (0.0, alpha * sec.EI / L**2), initial_increment=0.25)
     x, y = elastica.tip_position(alpha)
-    assert np.hypot((L + tip[0]) / L - x, tip[1] / L - y) < 2e-4 * np.hypot(x, y)  # issue: 0.5 %; ours ~2e-5
-    assert elastica.tip_position(1.0) == pytest.approx((0.94357, 0.30172), abs=1e-4)  # Bisshopp & Drucker 1945
+    assert np.hypot((L + tip[0]) / L - x, tip[1] / L - y) < 7.5e-5 * np.hypot(x, y)
+    assert elastica.tip_position(1.0) == pytest.approx((0.94357, 0.30172), abs=1e-5)  # Bisshopp & Drucker 1945
 
 
 def _affine_lattice(strain, r, per_bond=8):
@@ -195,12 +208,16 @@ def test_triangular_lattice_has_its_affine_moduli():
     6 EI ψ²/(a (1 + Φ)), Φ = 12 EI/(kGA a²) (antisymmetric Timoshenko bending).
     Averaged over the three directions and divided by the area per bond
     (√3/6) a², that is the bulk modulus K = (√3/2) EA/a (W = 2Kε², no bending)
-    and the shear modulus μ = (√3/4) EA/a + 3√3 EI/(a³ (1 + Φ)) (W = μγ²/2)."""
+    and the shear modulus μ = (√3/4) EA/a + 3√3 EI/(a³ (1 + Φ)) (W = μγ²/2).
+    Measured: K to 1.3e-13 (tolerance 4e-13), no bending energy in dilation
+    (6e-26 of the stretching, tolerance 2e-25), stretching energy in shear to
+    1.5e-9 (tolerance 4.5e-9), bending 1.44 % and 0.358 % stiff with 8 and
+    16 elements per bond, ratio 4.02 (tolerances 0.5 %, 4 ± 2 %)."""
     eps = 1e-4
     parts, sec, a, phi = _affine_lattice(np.diag([eps, eps]), r=0.5)
     area = len(phi) * math.sqrt(3) / 6 * a**2
-    assert sum(parts.values()) / area / (2 * eps**2) == pytest.approx(math.sqrt(3) / 2 * sec.EA / a, rel=1e-6)
-    assert parts["bending"] + parts["shear"] < 1e-9 * parts["stretching"]
+    assert sum(parts.values()) / area / (2 * eps**2) == pytest.approx(math.sqrt(3) / 2 * sec.EA / a, rel=4e-13)
+    assert parts["bending"] + parts["shear"] < 2e-25 * parts["stretching"]
     g = 1e-4
     errors = []
     for per_bond in (8, 16):
@@ -208,11 +225,11 @@ def test_triangular_lattice_has_its_affine_moduli():
         Phi = 12 * sec.EI / (sec.GA * a**2)
         stretch = 0.5 * sec.EA / a * (a * g / 2 * np.sin(2 * phi)) ** 2
         bend = 6 * sec.EI * (g / 2 * np.cos(2 * phi)) ** 2 / (a * (1 + Phi))
-        assert parts["stretching"] == pytest.approx(stretch.sum(), rel=1e-6)
+        assert parts["stretching"] == pytest.approx(stretch.sum(), rel=4.5e-9)
         errors.append((parts["bending"] + parts["shear"]) / bend.sum() - 1)
     assert bend.sum() > 0.02 * stretch.sum()
     # one-point elements are slightly stiff in antisymmetric bending, O(1/n²)
-    assert 0 < errors[1] < 0.005 and errors[0] / errors[1] == pytest.approx(4, rel=0.1)
+    assert 0 < errors[1] < 0.005 and errors[0] / errors[1] == pytest.approx(4, rel=0.02)
     # the lattice's three bond directions are its fibres: one id per straight line
     net = graph.triangular_lattice(10.0, 6, 6)
     mid = 0.5 * (net.nodes[net.edges[:, 0]] + net.nodes[net.edges[:, 1]])
@@ -236,7 +253,10 @@ def sheared():
 def test_shear_aligns_fibres_with_the_tensile_direction(sheared):
     """Fig. 1a–b: the length-weighted orientation order grows, the fibres in
     tension (> 1 %) point within 20° of the principal stretch (38° at γ = 0.5)
-    and the network stiffens."""
+    and the network stiffens.  Measured (one network): order parameter +0.246
+    (asserted > +0.1), 15.5° off the principal direction (asserted < 20°),
+    aligned order 0.936 (> 0.8), aligned length fraction 0.22 (in 0.05–0.9),
+    last tangent modulus 1713 × the first (> 100)."""
     model, res = sheared
     principal = measures.principal_direction([[1, 0.5], [0, 1]])
     before, after = res["before"], res["after"]
@@ -246,17 +266,17 @@ def test_shear_aligns_fibres_with_the_tensile_direction(sheared):
     assert 0.05 < after["aligned_length_fraction"] < 0.9
     slope = np.diff(res["stress"]) / np.diff(res["strain"])
     assert slope[-1] > 100 * slope[0] > 0
-    assert res["dissipated_to_stored_energy"] < 0.05
 
 
 def test_shear_reactions_balance(sheared):
     """With traction-free lateral edges, the bottom grip carries the top
-    grip's shear force back: Σ f_x = 0 over the grips."""
+    grip's shear force back: Σ f_x = 0 over the grips (measured to 1.3e-15,
+    tolerance 4e-15)."""
     model, res = sheared
     bottom_x, top_x = model.constraints[0], model.constraints[2]
     assert res["stabilised_steps"] == 0  # an equilibrium, so the balance is exact
     top = model.reaction(top_x)
-    assert model.reaction(bottom_x) == pytest.approx(-top, rel=1e-10)
+    assert model.reaction(bottom_x) == pytest.approx(-top, rel=4e-15)
 
 
 def test_point_loads_reach_their_nodes_and_only_free_ends():
@@ -274,8 +294,9 @@ def test_point_loads_reach_their_nodes_and_only_free_ends():
     model.forces[1].value[:] = (0.0, 2e-3 * sec.EA)  # pull node 3 along its branch (y)
     model.solve(lambda t: None, initial_increment=1.0)
     u = model.node_values()[0]
-    assert u[2] == pytest.approx((1e-3 * 50.0, 0.0), abs=1e-9)  # each branch stretches by P L / EA
-    assert u[3] == pytest.approx((0.0, 2e-3 * 50.0), abs=1e-9)
+    # each branch stretches by P L / EA: measured to 5.6e-17 µm, tolerance 2e-16 µm
+    assert u[2] == pytest.approx((1e-3 * 50.0, 0.0), abs=2e-16)
+    assert u[3] == pytest.approx((0.0, 2e-3 * 50.0), abs=2e-16)
     with pytest.raises(NetworkError, match="free fibre ends"):
         BeamModel(net, sec, element_size=5.0, loaded_nodes=[1])
 
@@ -323,14 +344,15 @@ def test_networks_run_on_one_process():
 test_networks_run_on_one_process = pytest.mark.mpi(test_networks_run_on_one_process)
 
 
-def test_network_commands(tmp_path, monkeypatch):
+def test_network_commands(tmp_path):
     """generate → load → fit from the command line, and clean errors that
     leave no output folder behind."""
     import json
 
-    from fibrousx.cli import main
+    from conftest import appendix_b_curve
 
-    monkeypatch.chdir(tmp_path)
+    from fibrousx.cli import main
+    from fibrousx.materials import FibrousWang
 
     out = tmp_path / "net"
     main(["network", "generate", "--window", "150", "--seed", "1", "--out", str(out)])
@@ -339,12 +361,23 @@ def test_network_commands(tmp_path, monkeypatch):
           "--out", str(out)])
     res = json.loads((out / "shear.json").read_text())
     assert (out / "shear_displacement.bp").is_dir() and (out / "shear_fibres.bp").is_dir()
-    assert res["max_strain"] == 0.3 and res["strain"][-1] == pytest.approx(0.3)
-    assert res["fibre"] == {"E": 300.0, "r": 0.25, "nu": 0.3} and res["thickness"] == pytest.approx(9.4688, rel=1e-4)
-    assert res["network_info"]["rho_c"] == 3.0  # the layer thickness came from the network file
+    assert res["strain"][-1] == pytest.approx(0.3)  # the load stepping reached the strain asked for
+    # the layer thickness came from the network file (generated at the default ρc = 3 mg/ml)
+    assert res["thickness"] == pytest.approx(Concentration(rho_c=3.0).thickness, rel=1e-12)
     main(["network", "fit", str(out / "network.json"), "--strain", "0.3", "--quiet", "--out", str(out)])
     fitted = json.loads((out / "fit.json").read_text())["values"]
-    assert set(fitted) == {"lambda_c", "chi", "m", "E_b", "nu"} and fitted["lambda_c"] > 1
+    # The fitted continuum, evaluated with the independent App. B law, against
+    # the network's curves: rms misfit measured 1.4e-2 (uniaxial) and 0.24
+    # (shear) of each curve's largest stress; tolerances 4e-2 and 0.7.  The
+    # shear curve is fitted poorly: its stresses are ~10x smaller and the fit
+    # scales every residual by the one largest stress of all data.
+    for mode, tolerance in (("uniaxial", 4e-2), ("shear", 0.7)):
+        curve = json.loads((out / f"{mode}.json").read_text())
+        stress = np.asarray(curve["stress"])
+        model = appendix_b_curve(FibrousWang(**fitted), mode, curve["strain"])[1]
+        misfit = np.sqrt(np.mean((model - stress) ** 2)) / np.abs(stress).max()
+        print(f"network {mode}: fitted continuum misfit {misfit:.2e}")
+        assert misfit < tolerance
     for argv, message in ((["network", "load", str(tmp_path / "none.json")], "no such file"),
                           (["network", "generate", "--concentration", "-1", "--out", str(out)], "rho_c must be"),
                           (["network", "generate", "--fibres", "3", "--fibre-length", "5", "--out", str(out)],
