@@ -34,7 +34,8 @@ def test_spheroid_has_equal_volume_and_shape():
 
 def test_named_boundaries_cover_the_mesh():
     """Every boundary facet carries exactly one name; the cell arc has the
-    right length (quarter ellipse perimeter, Ramanujan)."""
+    right length (quarter ellipse perimeter, Ramanujan's second formula):
+    measured 1.1e-4 short (straight chords, h = 0.05), tolerance 3.3e-4."""
     import dolfinx
     import ufl
 
@@ -51,7 +52,7 @@ def test_named_boundaries_cover_the_mesh():
     a, b = g.a, g.b
     h = ((a - b) / (a + b)) ** 2
     quarter = np.pi * (a + b) * (1 + 3 * h / (10 + np.sqrt(4 - 3 * h))) / 4
-    assert length == pytest.approx(quarter, rel=1e-3)
+    assert length == pytest.approx(quarter, rel=3.3e-4)
 
 
 def test_mesh_is_cached_by_parameters_and_builder(mesh_cache, monkeypatch):
@@ -192,3 +193,72 @@ def test_case_hash_follows_the_parameters():
     a = Case.from_dict(BASE)
     b = Case.from_dict({**BASE, "loading": {"strain": 0.2}})
     assert a.hash() == Case.from_dict(BASE).hash() != b.hash()
+
+
+def _measure(m, integrand, tag=None, facet=False):
+    import dolfinx
+    import ufl
+
+    mesh = m.mesh
+    if facet:
+        measure = ufl.Measure("ds", domain=mesh, subdomain_data=m.facet_tags)(tag)
+    else:
+        measure = ufl.Measure("dx", domain=mesh)
+    return mesh.comm.allreduce(dolfinx.fem.assemble_scalar(dolfinx.fem.form(integrand(ufl.SpatialCoordinate(mesh)) * measure)))
+
+
+#: geometry, closed forms of (its volume, its cell interface's area), revolved
+#: for axisymmetric models, and the tolerances of their relative errors: 3× the
+#: errors measured with gmsh 4.13.1 (given beside them).
+GEOMETRY_MEASURES = {
+    # polygonal (order 1) quarter ellipse: O(h²) area lost at the cell, 1.7e-5 of the volume
+    "axisymmetric box": (CellInMatrix(a=0.8, b=1.5, L=6.0, h_cell=0.2, growth=0.5),
+                         (np.pi * 6.0**3 - 2 / 3 * np.pi * 0.8**2 * 1.5, None), (5e-5, None)),
+    # curved (order 2) arcs: 7.4e-5 (the coarse outer arc), 3.1e-6 (the cell)
+    "axisymmetric shell": (CellInMatrix(L=6.0, outer="sphere", order=2, h_cell=0.2, growth=0.5),
+                           (2 / 3 * np.pi * (6.0**3 - 1), 2 * np.pi), (2.2e-4, 1e-5)),
+    # faceted (order 1) sphere, h = 0.3 at the cell: 5.3e-4 and 1.46e-2
+    "3D octant": (CellInMatrix(L=3.0, dim=3, h_cell=0.3, growth=0.5, h_max=1.0),
+                  (27.0 - np.pi / 6, np.pi / 2), (1.6e-3, 4.4e-2)),
+    # the whole faceted spheroid: 1.1e-3
+    "3D full box": (CellInMatrix(a=0.8, b=1.2, L=2.5, dim=3, symmetric=False, h_cell=0.3, growth=0.6, h_max=1.0),
+                    (125.0 - 4 / 3 * np.pi * 0.8**2 * 1.2, None), (3.4e-3, None)),
+    # straight boundaries only: exact to round-off (0 and 2.2e-16)
+    "substrate": (Substrate(R=1.0, H=2.0, L=6.0, h_cell=0.2, growth=0.5), (np.pi * 36.0 * 2.0, np.pi), (1e-14, 1e-14)),
+}
+
+
+@pytest.mark.parametrize("name", GEOMETRY_MEASURES)
+def test_generated_mesh_has_its_tags_and_measure(name):
+    """gmsh's mesh of each builder: every named boundary is non-empty and the
+    volume (revolved for axisymmetric models) and the cell interface's area
+    match their closed forms (GEOMETRY_MEASURES: measured errors, tolerances)."""
+    geometry, exact, tolerances = GEOMETRY_MEASURES[name]
+    m = meshing.mesh(geometry)
+    comm = m.mesh.comm
+    for boundary in geometry.boundary_names():
+        assert comm.allreduce(len(m.facets(boundary))) > 0, boundary
+    weight = (lambda x: 2 * np.pi * x[0]) if geometry.axisymmetric else (lambda x: 1.0 + 0 * x[0])
+    measured = (_measure(m, weight), _measure(m, weight, geometry.TAGS["cell"], facet=True))
+    for got, want, tolerance in zip(measured, exact, tolerances):
+        if want is not None:
+            print(f"{name}: relative error {abs(got / want - 1):.2e}")
+            assert abs(got / want - 1) < tolerance
+
+
+@pytest.mark.parametrize("order, rate_expected, error_tolerance", [(1, 2, 1.2e-3), (2, 4, 2.9e-7)])
+def test_geometry_order_of_the_curved_boundary(order, rate_expected, error_tolerance):
+    """The cell arc (length π/2) meshed with straight (order 1, gmsh's
+    default) or curved (order 2) edges at h and h/2: its length converges as
+    h² for chords and as h⁴ for quadratic edges (the O(h³) term of their
+    interpolation cancels on a circle).  Measured rates 2.00 and 4.00,
+    errors 4.0e-4 and 9.7e-8 at h = 0.1; asserted rate ± 0.2 and 3× the
+    errors."""
+    errors = []
+    for h in (0.2, 0.1):
+        g = CellInMatrix(L=3.0, outer="sphere", order=order, h_cell=h, growth=0.5)
+        m = meshing.mesh(g)
+        errors.append(abs(_measure(m, lambda x: 1.0 + 0 * x[0], g.TAGS["cell"], facet=True) / (np.pi / 2) - 1))
+    rate = np.log2(errors[0] / errors[1])
+    print(f"order {order}: arc length errors {errors}, rate {rate:.2f}")
+    assert abs(rate - rate_expected) < 0.2 and errors[-1] < error_tolerance
