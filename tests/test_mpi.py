@@ -9,6 +9,7 @@ import json
 import os
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -162,29 +163,17 @@ def test_sweep_with_two_ranks_per_case(tmp_path_factory):
     from fibrousx.cli import main
 
     out = shared_dir(tmp_path_factory, "sweep")
-    study = """name = "two"
-[base.geometry]
-type = "CellInMatrix"
-L = 8.0
-h_cell = 0.2
-growth = 0.4
-[base.material]
-type = "FibrousWang"
-E_b = 1.0
-nu = 0.3
-chi = 50.0
-lambda_c = 1.04
-m = 30.0
-[base.loading]
-strain = 0.2
-[base.solver]
-degree = 1
-[grid]
-"material.chi" = [10.0, 50.0]
-"""
+    base = {"geometry": {"type": "CellInMatrix", "L": 8.0, "h_cell": 0.2, "growth": 0.4},
+            "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
+            "loading": {"strain": 0.2}, "solver": {"degree": 1}}
+    # a study file is TOML; JSON's numbers, strings and lists are TOML values
+    study = "\n".join(['name = "two"', *(f"[base.{section}]\n" + "\n".join(f"{k} = {json.dumps(v)}" for k, v in table.items())
+                                        for section, table in base.items()),
+                       "[grid]", '"material.chi" = [10.0, 50.0]', ""])
+    # on every rank: Case.from_dict imports PETSc, whose initialisation is collective
+    case = next(d for name, _, d in sweep.expand(tomllib.loads(study)) if name == "chi=50")
     if comm.rank == 0:
         (out / "study.toml").write_text(study)
-        case = next(d for name, _, d in sweep.expand(sweep.load(out / "study.toml")) if name == "chi=50")
         (out / "case.json").write_text(json.dumps(case))
     comm.barrier()
     try:
