@@ -172,7 +172,11 @@ def test_case_from_toml(tmp_path):
                     '[material]\ntype = "FibrousWang"\nE_b = 1.0\nnu = 0.3\nchi = 50.0\nlambda_c = 1.04\nm = 30.0\n'
                     '[loading]\nvolume_contraction = 0.55\nbeta = 1.0\n')
     case = Case.load(path)
-    assert case.name == "c" and case.lambda_c == 1.04 and case.geometry.order == 2
+    # derived, not echoed: the name from the file, the geometry order from the P2 default,
+    # the spheroid's semi-axes from (R, α) (NOTES 6), E_f from χ (NOTES 3)
+    assert case.name == "c" and case.geometry.order == 2
+    assert case.geometry.b == pytest.approx((1 - 0.5) ** (-2 / 3)) and case.geometry.a == pytest.approx(0.5 ** (1 / 3))
+    assert case.material.E_f == pytest.approx(50.0 * 0.7 / (1.3 * 0.4))
     assert case.parameters()["contraction"]["volume_contraction"] == pytest.approx(0.55)
     (tmp_path / "bad.toml").write_text("[geometry\n")
     with pytest.raises(CaseError, match="bad.toml"):
