@@ -123,7 +123,8 @@ def test_exponential_D5_D7():
 
 @pytest.mark.parametrize("law", [*LAWS, Exponential(C_k1=0.7, C_k2=5.0)])
 def test_ufl_and_numpy_agree(law):
-    """The same law object builds UFL; its UFL derivatives are Eq. 4 and B6."""
+    """The same law object builds UFL; its UFL derivatives are Eq. 4 and B6
+    (measured ≤ 3.3e-15 relative, tolerance 1e-14)."""
     import ufl
     from ufl.algorithms import expand_derivatives
 
@@ -132,6 +133,6 @@ def test_ufl_and_numpy_agree(law):
         f = law.f(x)
         df = expand_derivatives(ufl.diff(f, x))
         d2f = expand_derivatives(ufl.diff(ufl.diff(f, x), x))
-        assert float(f) == pytest.approx(law.f(value), rel=1e-12, abs=1e-15)
-        assert float(df) == pytest.approx(law.df(value), rel=1e-12, abs=1e-15)
-        assert float(d2f) == pytest.approx(law.d2f(value), rel=1e-12, abs=1e-15)
+        assert float(f) == pytest.approx(law.f(value), rel=1e-14, abs=1e-300)
+        assert float(df) == pytest.approx(law.df(value), rel=1e-14, abs=1e-300)
+        assert float(d2f) == pytest.approx(law.d2f(value), rel=1e-14, abs=1e-300)
