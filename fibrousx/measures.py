@@ -34,25 +34,30 @@ def point_values(f, points):
     candidates = dolfinx.geometry.compute_collisions_points(tree, pts)
     colliding = dolfinx.geometry.compute_colliding_cells(mesh, candidates, pts)
     size = f.function_space.value_size if hasattr(f.function_space, "value_size") else int(np.prod(f.ufl_shape))
-    values = np.zeros((len(points), size))
-    found = np.zeros(len(points), dtype=int)
-    idx, cells = [], []
+    # A point on a face between cells (a profile along a symmetry edge lies on
+    # such faces everywhere) takes, on every partition, the value in the cell of
+    # the lowest input index among those that hold it: a discontinuous field
+    # differs between them, and "the first cell found" depends on the partition.
+    original = np.asarray(mesh.topology.original_cell_index, dtype=np.int64)
+    none = np.iinfo(np.int64).max
+    chosen = np.full(len(points), none, dtype=np.int64)
+    local_cell = np.full(len(points), -1, dtype=np.int32)
     for i in range(len(points)):
         links = colliding.links(i)
         if len(links):
-            idx.append(i)
-            cells.append(links[0])
-    found[idx] = 1
-    # a point on a boundary between ranks takes the value of the lowest rank
-    # that holds it (a discontinuous field may differ between the two cells)
-    owner = np.empty(len(points), dtype=np.int64)
-    comm.Allreduce(np.where(found > 0, comm.rank, comm.size).astype(np.int64), owner, op=MPI.MIN)
-    if np.any(owner == comm.size):
-        raise ValueError(f"{int(np.sum(owner == comm.size))} points lie outside the mesh")
-    mine = [k for k, i in enumerate(idx) if owner[i] == comm.rank]
-    if mine:
-        sel = [idx[k] for k in mine]
-        values[sel] = f.eval(pts[sel], np.array([cells[k] for k in mine], dtype=np.int32)).reshape(len(sel), -1)
+            k = int(np.argmin(original[links]))
+            chosen[i], local_cell[i] = original[links[k]], links[k]
+    best = np.empty_like(chosen)
+    comm.Allreduce(chosen, best, op=MPI.MIN)
+    if np.any(best == none):
+        raise ValueError(f"{int(np.sum(best == none))} points lie outside the mesh")
+    holder = np.where(chosen == best, comm.rank, comm.size).astype(np.int64)
+    owner = np.empty_like(holder)
+    comm.Allreduce(holder, owner, op=MPI.MIN)  # one rank evaluates each point
+    values = np.zeros((len(points), size))
+    sel = np.flatnonzero(owner == comm.rank)
+    if len(sel):
+        values[sel] = f.eval(pts[sel], local_cell[sel]).reshape(len(sel), -1)
     return comm.allreduce(values, op=MPI.SUM)
 
 

@@ -124,12 +124,12 @@ def test_aligned_region_and_sensing_distance_match_the_serial_run(octant):
     assert max(diffs.values()) < 1e-8
 
 
-@pytest.mark.xfail(reason="measures.point_values evaluates the discontinuous stress at a point shared by "
-                   "several cells in the cell its lowest rank finds first, so F(X) on the x axis (an edge of the "
-                   "octant, on many cells) depends on the partition, which varies between runs")
 def test_force_profile_matches_the_serial_run(octant):
-    """F(X) = 4π X² P_RR under mpirun equals the serial one to 1e-8.  Known
-    failure: measured 1.4e-2 in two of four runs, 3.5e-14 in the other two."""
+    """F(X) = 4π X² P_RR under mpirun equals the serial one to 1e-8.  The
+    profile runs along an edge of the octant, on faces of many cells, where the
+    stress is discontinuous: point values are taken in the cell of the lowest
+    input index on every partition (before: the first cell found, 1.4e-2 off
+    in two of four runs)."""
     serial, parallel, _ = octant
     s, p = serial["measures"]["force_profile"], parallel["measures"]["force_profile"]
     diff = relative_difference(np.multiply(p["F_over_F0"], p["F0"]), np.multiply(s["F_over_F0"], s["F0"]))
