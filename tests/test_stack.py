@@ -34,3 +34,11 @@ def test_stack_root_has_every_listed_package():
                          capture_output=True, text=True)
     installed = {ln.split()[0] for ln in out.stdout.splitlines() if ln.endswith("install ok installed")}
     assert set(packages()) <= installed, set(packages()) - installed
+
+
+def test_docker_image_leaves_out_local_state():
+    """The image makes its own .venv, form cache and meshes; the checkout's
+    (and its outputs, version control) stay out of the build context."""
+    lines = (TOP / ".dockerignore").read_text().splitlines()
+    ignored = {ln.strip() for ln in lines if ln.strip() and not ln.startswith("#")}
+    assert {".git", ".venv", "output", "**/__pycache__", "meshes/cache"} <= ignored
