@@ -9,6 +9,8 @@ COPY stack/packages.txt /tmp/packages.txt
 RUN apt-get update \
  && apt-get install -y --no-install-recommends $(sed -e 's/#.*//' /tmp/packages.txt) \
  && apt-get clean && rm -rf /var/lib/apt/lists/* /tmp/packages.txt
+# the stack's own checks run here too (tests/test_stack.py: every listed package installed)
+ENV FIBROUSX_IN_STACK=docker
 WORKDIR /src/fibrousx
 COPY . .
 # .venv (system packages + fibrousx editable) once, at build time; stack/run
