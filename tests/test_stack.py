@@ -75,3 +75,11 @@ def test_two_stack_runs_needing_the_same_root_build_it_once(tmp_path):
     assert "waiting for it" in errs[1] and "building the Debian" not in errs[1], errs[1]
     key = hashlib.sha256(b"fake 1.0 all\n").hexdigest()[:12]
     assert all(f"versions key {key}" in e for e in errs), errs
+
+
+def test_docker_image_leaves_out_local_state():
+    """The image makes its own .venv, form cache and meshes; the checkout's
+    (and its outputs, version control) stay out of the build context."""
+    lines = (TOP / ".dockerignore").read_text().splitlines()
+    ignored = {ln.strip() for ln in lines if ln.strip() and not ln.startswith("#")}
+    assert {".git", ".venv", "output", "**/__pycache__", "meshes/cache"} <= ignored
