@@ -28,8 +28,11 @@ def form(f):
 
 
 def read_msh(path, comm, gdim):
-    """(mesh, cell_tags, facet_tags) from a gmsh file, quietly.  DOLFINx 0.10
-    renamed ``dolfinx.io.gmshio`` to ``dolfinx.io.gmsh`` and returns a MeshData."""
+    """(mesh, cell_tags, facet_tags, physical groups) from a gmsh file, quietly;
+    the physical groups map each physical name to its (dimension, tag), on every
+    rank.  DOLFINx 0.10 renamed ``dolfinx.io.gmshio`` to ``dolfinx.io.gmsh`` and
+    returns a MeshData, whose ``physical_groups`` are these; 0.9 drops the names,
+    which rank 0 then reads from the gmsh model."""
     import gmsh as gmsh_api
 
     try:
@@ -43,12 +46,17 @@ def read_msh(path, comm, gdim):
         gmsh_api.open(str(path))
     try:
         data = gmshio.model_to_mesh(gmsh_api.model, comm, 0, gdim=gdim)
+        if hasattr(data, "physical_groups"):  # a MeshData (DOLFINx >= 0.10)
+            groups = {name: (int(g.dim), int(g.tag)) for name, g in data.physical_groups.items()}
+            return data.mesh, data.cell_tags, data.facet_tags, groups
+        groups = None
+        if comm.rank == 0:
+            groups = {gmsh_api.model.getPhysicalName(dim, tag): (dim, tag)
+                      for dim, tag in gmsh_api.model.getPhysicalGroups()}
+        return (*data, comm.bcast(groups, root=0))
     finally:
         if comm.rank == 0:
             gmsh_api.finalize()
-    if hasattr(data, "mesh"):  # a MeshData
-        return data.mesh, data.cell_tags, data.facet_tags
-    return data
 
 
 def create_mesh(comm, cells, x, element):

@@ -4,9 +4,12 @@ Each geometry is a frozen dataclass: its fields are the parameters (lengths
 in the user's unit; gmsh builds :meth:`Geometry.nondimensional`, in units of
 the cell size R), :meth:`check` rejects impossible
 geometry before gmsh runs, and :meth:`build` adds the model to an initialised
-gmsh session.  Region and boundary tags are fixed per class (``TAGS``) so the
-meshes read back carry them by name.  Meshes are generated and cached by
-:mod:`fibrousx.meshing`.
+gmsh session.  Each boundary is declared once, as a :class:`Boundary` record
+(name, physical tag, plane normal or curved, default condition, imposed
+symmetry) in :attr:`Geometry.boundaries`; the builder names the physical groups
+from these records, and the mesh read back finds a boundary by the physical
+name stored in its file (:mod:`fibrousx.meshing`), which also generates and
+caches meshes.  Nothing here needs gmsh or DOLFINx until :meth:`build`.
 
 Axisymmetric models live in the (r, z) plane (x = r, y = z), with the
 symmetry axis at r = 0.
@@ -26,6 +29,37 @@ from fibrousx.errors import UserError
 
 class GeometryError(UserError):
     """Impossible or inconsistent geometry parameters."""
+
+
+#: Boundary kinds (NOTES 9): u = 0, zero normal displacement and tangential
+#: traction, traction-free.
+BOUNDARY_KINDS = ("fixed", "roller", "free")
+#: The physical tag of the matrix region (the dimension tells it from the cell's boundary tag 1).
+MATRIX_TAG = 1
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """One named boundary of a geometry: its gmsh physical ``tag``; the
+    displacement component ``normal`` to it if it is a coordinate plane (None:
+    curved); its ``default`` kind (None for the cell interface, which the
+    contraction moves); ``imposed``: a symmetry axis or plane, a roller
+    whatever the case asks."""
+
+    name: str
+    tag: int
+    normal: int | None
+    default: str | None
+    imposed: bool = False
+
+
+def _cell(tag=1):
+    """The cell interface, moved by the contraction (Sec. 2.3)."""
+    return Boundary("cell", tag, None, None)
+
+
+def _symmetry(name, tag, normal):
+    return Boundary(name, tag, normal, "roller", imposed=True)
 
 
 def _length(default, doc=""):
@@ -49,7 +83,6 @@ class Geometry:
     h_max: float = _length(5.0, "largest element size")
     order: int = validation.param(int, choices=(1, 2), default=1, doc="geometric order of the mesh")
 
-    TAGS = {}
     #: the parameters that set the domain's size
     EXTENT = ()
     dim = 2
@@ -61,6 +94,13 @@ class Geometry:
 
     def check(self):
         validation.validate(self, GeometryError)
+
+    #: the boundaries of the model (:class:`Boundary` records)
+    boundaries = ()
+
+    def boundary(self, name) -> Boundary:
+        """The record of the named boundary."""
+        return next(b for b in self.boundaries if b.name == name)
 
     def __post_init__(self):
         self.check()
@@ -134,11 +174,13 @@ class Geometry:
             gmsh.option.setNumber(f"Mesh.{opt}", 0)
 
     def _name_groups(self, gmsh, groups, volume):
-        for name, ents in groups.items():
-            if not ents:
-                raise GeometryError(f"{type(self).__name__}: boundary '{name}' came out empty")
-            gmsh.model.addPhysicalGroup(self.dim - 1, ents, self.TAGS[name], name=name)
-        gmsh.model.addPhysicalGroup(self.dim, volume, self.TAGS["matrix"], name="matrix")
+        """One physical group per :class:`Boundary` record, named and tagged
+        by it (``groups``: name → gmsh entities), and the matrix region."""
+        for b in self.boundaries:
+            if not groups.get(b.name):
+                raise GeometryError(f"{type(self).__name__}: boundary '{b.name}' came out empty")
+            gmsh.model.addPhysicalGroup(self.dim - 1, groups[b.name], b.tag, name=b.name)
+        gmsh.model.addPhysicalGroup(self.dim, volume, MATRIX_TAG, name="matrix")
 
     def _classify(self, gmsh):
         """Boundary entities of the model by their bounding boxes."""
@@ -172,9 +214,22 @@ class CellInMatrix(Geometry):
     symmetric: bool = validation.param(bool, default=True, doc="model a quarter/octant (False: the full 3D box)")
 
     EXTENT = ("L",)
-    TAGS = {"matrix": 1, "cell": 1, "axis": 2, "sym_z": 3, "outer_r": 4, "outer_z": 5,
-            "sym_y": 6, "outer_y": 7, "outer": 8, "axis_top": 9}
     LENGTHS = Geometry.LENGTHS + ("a", "b", "L", "z0")
+
+    @property
+    def boundaries(self):
+        """Cell; axis (the plane x = 0 in 3D) and symmetry planes, rollers;
+        the outer boundary, rollers on a box (the paper's "symmetry"), fixed on
+        a sphere (a roller there is a fixed radial displacement)."""
+        d = self.dim - 1  # the z component
+        box = (Boundary("outer_r", 4, 0, "roller"), *((Boundary("outer_y", 7, 1, "roller"),) if self.dim == 3 else ()),
+               Boundary("outer_z", 5, d, "roller"))
+        if not self.symmetric:
+            return (_cell(), *box)
+        outer = (Boundary("outer", 8, None, "fixed"),) if self.outer == "sphere" else box
+        planes = ((_symmetry("sym_y", 6, 1),) if self.dim == 3 else ()) + (_symmetry("sym_z", 3, d),)
+        return (_cell(), _symmetry("axis", 2, 0), *planes, *outer,
+                *((_symmetry("axis_top", 9, 0),) if self.z0 else ()))
 
     @property
     def axisymmetric(self):
@@ -298,7 +353,6 @@ class CellInMatrix(Geometry):
                     groups["outer"].append(tag)
                 else:
                     groups["cell"].append(tag)
-        groups = {k: v for k, v in groups.items() if v or k in (("cell",) if not self.symmetric else ("cell", "axis", "sym_z"))}
         self._size_field(gmsh, groups["cell"], self.dim - 1)
         volume = [t for _, t in gmsh.model.getEntities(self.dim)]
         self._name_groups(gmsh, groups, volume)
@@ -313,23 +367,6 @@ class CellInMatrix(Geometry):
         return {"z": ((0.0, 0.0, self.b), (0.0, 0.0, 1.0), self.L - self.b),
                 "r": ((self.a, 0.0, 0.0), (1.0, 0.0, 0.0), self.L - self.a)}
 
-    def default_boundaries(self) -> dict:
-        """Outer boundaries: rollers (the paper's "symmetry"); a spherical
-        outer boundary is fixed (a roller there is a fixed radial
-        displacement)."""
-        if self.outer == "sphere":
-            return {"outer": "fixed"}
-        return {n: "roller" for n in (("outer_r", "outer_y", "outer_z") if self.dim == 3 else ("outer_r", "outer_z"))}
-
-    def boundary_names(self):
-        if not self.symmetric:
-            return ("cell", "outer_r", "outer_y", "outer_z")
-        if self.dim == 3:
-            outer = ("outer",) if self.outer == "sphere" else ("outer_r", "outer_y", "outer_z")
-            return ("cell", "axis", "sym_y", "sym_z", *outer)
-        names = ["cell", "axis", "sym_z"] + (["outer"] if self.outer == "sphere" else ["outer_r", "outer_z"])
-        return tuple(names + (["axis_top"] if self.z0 else []))
-
 
 @dataclass(frozen=True, kw_only=True)
 class Substrate(Geometry):
@@ -342,7 +379,9 @@ class Substrate(Geometry):
     L: float = _length(10.0, "radius of the gel disc")
 
     EXTENT = ("L", "H")
-    TAGS = {"matrix": 1, "cell": 1, "axis": 2, "bottom": 3, "side": 4, "free_top": 5}
+    #: the bottom clamped to the glass, all other surfaces traction-free
+    boundaries = (_cell(), _symmetry("axis", 2, 0), Boundary("bottom", 3, 1, "fixed"), Boundary("side", 4, 0, "free"),
+                  Boundary("free_top", 5, 1, "free"))
     LENGTHS = Geometry.LENGTHS + ("R", "H", "L")
     interface_components = (0,)  # the patch's radial displacement only
     cell_centre = (0.0, 0.0)
@@ -372,13 +411,6 @@ class Substrate(Geometry):
     def profile_lines(self) -> dict:
         return {"surface": ((self.R, 0.0), (1.0, 0.0), self.L - self.R)}
 
-    def default_boundaries(self) -> dict:
-        """Bottom clamped to the glass, all other surfaces traction-free."""
-        return {"bottom": "fixed", "side": "free", "free_top": "free"}
-
-    def boundary_names(self):
-        return ("cell", "axis", "bottom", "side", "free_top")
-
 
 @dataclass(frozen=True, kw_only=True)
 class SubstratePair(Geometry):
@@ -397,7 +429,10 @@ class SubstratePair(Geometry):
     dim = 3
     axisymmetric = False
     EXTENT = ("Lx", "Ly", "H")
-    TAGS = {"matrix": 1, "cell": 1, "sym_x": 2, "sym_y": 3, "side_x": 4, "side_y": 5, "bottom": 6, "free_top": 7}
+    #: the bottom clamped, the outer sides and the rest of the top free
+    boundaries = (_cell(), _symmetry("sym_x", 2, 0), _symmetry("sym_y", 3, 1), Boundary("side_x", 4, 0, "free"),
+                  Boundary("side_y", 5, 1, "free"), Boundary("bottom", 6, 2, "fixed"),
+                  Boundary("free_top", 7, 2, "free"))
     LENGTHS = Geometry.LENGTHS + ("R", "d", "H", "Lx", "Ly")
     interface_components = (0, 1)
 
@@ -456,28 +491,8 @@ class SubstratePair(Geometry):
         return {"between": ((xc - self.R, 0.0, 0.0), (-1.0, 0.0, 0.0), xc - self.R),
                 "outside": ((xc + self.R, 0.0, 0.0), (1.0, 0.0, 0.0), self.Lx - xc - self.R)}
 
-    def default_boundaries(self) -> dict:
-        """Bottom clamped, the outer sides and the rest of the top free."""
-        return {"bottom": "fixed", "side_x": "free", "side_y": "free", "free_top": "free"}
-
-    def boundary_names(self):
-        return ("cell", "sym_x", "sym_y", "side_x", "side_y", "bottom", "free_top")
-
 
 GEOMETRIES = {cls.__name__: cls for cls in (CellInMatrix, Substrate, SubstratePair)}
-
-
-BOUNDARY_KINDS = ("fixed", "roller", "free")
-
-#: Normal displacement component of each named plane boundary.
-NORMAL_COMPONENT = {
-    2: {"axis": 0, "axis_top": 0, "sym_z": 1, "outer_r": 0, "outer_z": 1, "side": 0, "bottom": 1, "free_top": 1},
-    3: {"axis": 0, "sym_y": 1, "sym_z": 2, "outer_r": 0, "outer_y": 1, "outer_z": 2,
-        "sym_x": 0, "side_x": 0, "side_y": 1, "bottom": 2, "free_top": 2},
-}
-
-#: Boundaries whose condition is fixed by the model (axis, symmetry planes).
-IMPOSED = {"axis": "roller", "axis_top": "roller", "sym_x": "roller", "sym_y": "roller", "sym_z": "roller"}
 
 
 class BoundaryError(UserError):
@@ -488,16 +503,14 @@ def boundary_conditions(geometry, boundaries: dict) -> dict:
     """All boundary kinds of a model (NOTES 9): the geometry's defaults, then
     ``boundaries`` (name → "fixed" | "roller" | "free"), checked; the axis and
     symmetry planes are rollers whatever is asked."""
-    out = {**geometry.default_boundaries(), **(boundaries or {})}
-    names = set(geometry.boundary_names()) - {"cell"}
-    for name, kind in out.items():
-        if name not in names:
+    records = {b.name: b for b in geometry.boundaries if b.default is not None}
+    for name, kind in (boundaries or {}).items():
+        if name not in records:
             raise BoundaryError(f"unknown boundary {name!r} for {type(geometry).__name__}; "
-                                f"its boundaries are {', '.join(sorted(names))}")
-        if name in IMPOSED:
+                                f"its boundaries are {', '.join(sorted(records))}")
+        if records[name].imposed:
             raise BoundaryError(f"boundary {name!r} is a symmetry axis/plane; its condition is fixed")
         validation.check("boundary", name, kind, str, choices=BOUNDARY_KINDS, error=BoundaryError)
-        if kind == "roller" and name not in NORMAL_COMPONENT[geometry.dim]:
+        if kind == "roller" and records[name].normal is None:
             raise BoundaryError(f"boundary {name!r} is curved: a roller is supported on plane boundaries only")
-    out.update({n: IMPOSED[n] for n in names if n in IMPOSED})
-    return out
+    return {name: b.default for name, b in records.items()} | (boundaries or {})

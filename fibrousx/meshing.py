@@ -40,17 +40,28 @@ PINNED: list[Path] = []
 
 @dataclass
 class Mesh:
-    """A mesh with its tags and the geometry it came from."""
+    """A mesh with its tags, its physical groups (name → (dimension, tag), as
+    stored in the file) and the geometry it came from."""
 
     mesh: object
     cell_tags: object
     facet_tags: object
+    physical_groups: dict
     geometry: object
     path: Path
 
+    def tag(self, name) -> int:
+        """The facet tag of the boundary of that physical name in the file."""
+        fdim = self.mesh.topology.dim - 1
+        dim, tag = self.physical_groups.get(name, (None, None))
+        if dim != fdim:
+            named = sorted(n for n, (d, _) in self.physical_groups.items() if d == fdim)
+            raise KeyError(f"{self.path.name} has no boundary named {name!r}; its boundaries are {', '.join(named)}")
+        return tag
+
     def facets(self, name):
         """Indices of the local facets of the named boundary."""
-        return self.facet_tags.find(self.geometry.TAGS[name])
+        return self.facet_tags.find(self.tag(name))
 
     def statistics(self) -> dict:
         m = self.mesh
@@ -131,5 +142,4 @@ def mesh(geometry, comm=MPI.COMM_WORLD) -> Mesh:
     error = comm.bcast(error, root=0)
     if error:
         raise RuntimeError(error)
-    m, cell_tags, facet_tags = compat.read_msh(path, comm, gdim=geometry.dim)
-    return Mesh(m, cell_tags, facet_tags, geometry, path)
+    return Mesh(*compat.read_msh(path, comm, gdim=geometry.dim), geometry, path)

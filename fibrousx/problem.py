@@ -30,7 +30,7 @@ from petsc4py import PETSc
 
 from fibrousx import meshing
 from fibrousx.forms import hyperelastic_forms
-from fibrousx.geometry import NORMAL_COMPONENT, boundary_conditions
+from fibrousx.geometry import boundary_conditions
 from fibrousx.solver import NewtonSolver, continuation
 from fibrousx.stress import InUnits, reference_modulus, with_constants
 
@@ -108,7 +108,7 @@ class CellProblem:
                 zero_vec = np.zeros(V.mesh.geometry.dim, dtype=PETSc.ScalarType)
                 bcs.append(dolfinx.fem.dirichletbc(zero_vec, dolfinx.fem.locate_dofs_topological(V, fdim, facets), V))
             elif kind == "roller":
-                i = NORMAL_COMPONENT[V.mesh.geometry.dim][name]
+                i = self.geometry.boundary(name).normal
                 dofs = dolfinx.fem.locate_dofs_topological(V.sub(i), fdim, facets)
                 bcs.append(dolfinx.fem.dirichletbc(zero, dofs, V.sub(i)))
         return bcs

@@ -45,10 +45,10 @@ def test_named_boundaries_cover_the_mesh():
     fdim = mesh.topology.dim - 1
     mesh.topology.create_connectivity(fdim, fdim + 1)
     boundary = dolfinx.mesh.exterior_facet_indices(mesh.topology)
-    named = np.concatenate([m.facets(n) for n in g.boundary_names()])
+    named = np.concatenate([m.facets(n) for n in (b.name for b in g.boundaries)])
     assert sorted(named) == sorted(boundary)
     ds = ufl.Measure("ds", domain=mesh, subdomain_data=m.facet_tags)
-    length = mesh.comm.allreduce(dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ds(g.TAGS["cell"]))))
+    length = mesh.comm.allreduce(dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ds(m.tag("cell")))))
     a, b = g.a, g.b
     h = ((a - b) / (a + b)) ** 2
     quarter = np.pi * (a + b) * (1 + 3 * h / (10 + np.sqrt(4 - 3 * h))) / 4
@@ -240,10 +240,10 @@ def test_generated_mesh_has_its_tags_and_measure(name):
     geometry, exact, tolerances = GEOMETRY_MEASURES[name]
     m = meshing.mesh(geometry)
     comm = m.mesh.comm
-    for boundary in geometry.boundary_names():
+    for boundary in (b.name for b in geometry.boundaries):
         assert comm.allreduce(len(m.facets(boundary))) > 0, boundary
     weight = (lambda x: 2 * np.pi * x[0]) if geometry.axisymmetric else (lambda x: 1.0 + 0 * x[0])
-    measured = (_measure(m, weight), _measure(m, weight, geometry.TAGS["cell"], facet=True))
+    measured = (_measure(m, weight), _measure(m, weight, m.tag("cell"), facet=True))
     for got, want, tolerance in zip(measured, exact, tolerances):
         if want is not None:
             print(f"{name}: relative error {abs(got / want - 1):.2e}")
@@ -262,7 +262,7 @@ def test_geometry_order_of_the_curved_boundary(order, rate_expected, error_toler
     for h in (0.2, 0.1):
         g = CellInMatrix(L=3.0, outer="sphere", order=order, h_cell=h, growth=0.5)
         m = meshing.mesh(g)
-        errors.append(abs(_measure(m, lambda x: 1.0 + 0 * x[0], g.TAGS["cell"], facet=True) / (np.pi / 2) - 1))
+        errors.append(abs(_measure(m, lambda x: 1.0 + 0 * x[0], m.tag("cell"), facet=True) / (np.pi / 2) - 1))
     rate = np.log2(errors[0] / errors[1])
     print(f"order {order}: arc length errors {errors}, rate {rate:.2f}")
     assert abs(rate - rate_expected) < 0.2 and errors[-1] < error_tolerance
