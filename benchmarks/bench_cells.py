@@ -20,7 +20,7 @@ import time
 
 from mpi4py import MPI
 
-from fibrousx.geometry import CellInMatrix
+from fibrousx.geometry import AxisymmetricCell, OctantCell
 from fibrousx.loading import Contraction
 from fibrousx.materials import FibrousWang
 from fibrousx.problem import CellProblem
@@ -38,10 +38,10 @@ def main():
     comm = MPI.COMM_WORLD
     contraction = Contraction.from_volume(0.55, 1.0 if args.case == "spheroid" else 0.0)
     if args.case == "octant":
-        geo = CellInMatrix(L=20.0, dim=3, order=2, h_cell=args.h or 0.1, growth=args.growth or 0.15, h_max=2.0)
+        geo = OctantCell(L=20.0, order=2, h_cell=args.h or 0.1, growth=args.growth or 0.15, h_max=2.0)
     else:
         alpha = 2 / 3 if args.case == "spheroid" else 0.0
-        geo = CellInMatrix.spheroid(alpha=alpha, L=20.0, order=2, h_cell=args.h or 0.05, growth=args.growth or 0.1)
+        geo = AxisymmetricCell.spheroid(alpha=alpha, L=20.0, order=2, h_cell=args.h or 0.05, growth=args.growth or 0.1)
     t0 = time.perf_counter()
     problem = CellProblem(geo, MATERIAL, contraction)
     setup = time.perf_counter() - t0

@@ -1,8 +1,10 @@
 """A case: one validated configuration (geometry, material, loading,
 boundaries, solver), read from TOML or a dict.
 
-    [geometry]           type = "CellInMatrix" | "Substrate", and its fields;
-                         for CellInMatrix also R and alpha (prolate spheroid)
+    [geometry]           type = "AxisymmetricCell" | "CellPairAxisymmetric" |
+                         "OctantCell" | "FullBoxCell" | "Substrate" |
+                         "SubstratePair", and its fields; for the four
+                         cells also R and alpha (prolate spheroid)
     [material]           type = "FibrousWang" | "NeoHookean" | ..., parameters
     [loading]            strain (sphere, u0/R) | epsilon_a, epsilon_b |
                          volume_contraction, beta
@@ -32,7 +34,7 @@ from pathlib import Path
 
 from fibrousx import validation
 from fibrousx.errors import UserError
-from fibrousx.geometry import GEOMETRIES, boundary_conditions
+from fibrousx.geometry import GEOMETRIES, SpheroidalCell, boundary_conditions
 from fibrousx.loading import Contraction
 from fibrousx.materials import MATERIALS
 from fibrousx.results import read_document
@@ -79,7 +81,7 @@ def section_keys(section, table) -> tuple | None:
     if registry is not None:
         cls = registry.get(table.get("type")) if isinstance(table, dict) else None
         fields = [f.name for f in dataclasses.fields(cls)] if cls else []
-        return ("type", *fields, *(("R", "alpha") if cls is GEOMETRIES["CellInMatrix"] else ()))
+        return ("type", *fields, *(("R", "alpha") if cls and issubclass(cls, SpheroidalCell) else ()))
     return {"loading": tuple(dict.fromkeys(k for form in LOADING_FORMS for k in form)), "solver": SOLVER_KEYS,
             "measures": MEASURES_KEYS}.get(section)
 
@@ -87,7 +89,7 @@ def section_keys(section, table) -> tuple | None:
 def _geometry(table):
     cls, kw = _typed("geometry", table, GEOMETRIES)
     allowed = section_keys("geometry", table)[1:]
-    if cls is GEOMETRIES["CellInMatrix"]:  # semi-axes a, b or size R and shape alpha, not both
+    if issubclass(cls, SpheroidalCell):  # semi-axes a, b or size R and shape alpha, not both
         spheroid = "alpha" in kw or "R" in kw
         _unknown("geometry", kw, [k for k in allowed if k not in (("a", "b") if spheroid else ("R", "alpha"))])
         return cls.spheroid(**kw) if spheroid else cls(**kw)

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from fibrousx import meshing
-from fibrousx.geometry import CellInMatrix
+from fibrousx.geometry import AxisymmetricCell, OctantCell
 
 HERE = Path(__file__).resolve().parent
 
@@ -24,7 +24,7 @@ HERE = Path(__file__).resolve().parent
 def shell(L, h, growth):
     """A spherical cell in a spherical shell: axisymmetric quarter annulus, curved
     boundaries of second order (for P2)."""
-    return CellInMatrix(L=L, outer="sphere", order=2, h_cell=h, growth=growth)
+    return AxisymmetricCell(L=L, outer="sphere", order=2, h_cell=h, growth=growth)
 
 
 #: Every mesh the tolerance tests run on (tests/test_cells.py, tests/test_mpi.py).
@@ -32,7 +32,7 @@ GEOMETRIES = [
     shell(20.0, 0.4, 0.8), shell(20.0, 0.2, 0.4), shell(20.0, 0.1, 0.2),  # mesh convergence, finite strain
     shell(50.0, 0.1, 0.2),  # App. C and E exponents
     shell(10.0, 0.1, 0.2),  # Lamé
-    CellInMatrix(L=4.0, dim=3, outer="sphere", order=2, h_cell=0.35, growth=0.5, h_max=1.0),  # 3D, MPI
+    OctantCell(L=4.0, outer="sphere", order=2, h_cell=0.35, growth=0.5, h_max=1.0),  # 3D, MPI
 ]
 
 

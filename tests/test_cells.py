@@ -13,7 +13,7 @@ import pytest
 from conftest import committed
 
 from fibrousx import measures
-from fibrousx.geometry import CellInMatrix
+from fibrousx.geometry import AxisymmetricCell, FullBoxCell, OctantCell
 from fibrousx.loading import Contraction
 from fibrousx.materials import FibrousWang, IsochoricExponential, LinearElastic, PrincipalExponential
 from fibrousx.problem import CellProblem
@@ -24,7 +24,7 @@ def shell(L, h, growth, pinned=True):
     """Sphere in a spherical shell (axisymmetric quarter annulus) with
     second-order curved boundaries, size h at the cell growing by ``growth``
     per unit distance; a committed mesh unless ``pinned`` is False."""
-    geometry = CellInMatrix(L=L, outer="sphere", order=2, h_cell=h, growth=growth)
+    geometry = AxisymmetricCell(L=L, outer="sphere", order=2, h_cell=h, growth=growth)
     return committed(geometry) if pinned else geometry
 
 
@@ -224,7 +224,7 @@ def test_hopeless_case_fails_clearly_and_writes_nothing_as_converged(tmp_path):
     from fibrousx.run import run
 
     case = Case.from_dict({
-        "geometry": {"type": "CellInMatrix", "L": 20.0, "outer": "sphere", "h_cell": 0.1, "growth": 0.2},
+        "geometry": {"type": "AxisymmetricCell", "L": 20.0, "outer": "sphere", "h_cell": 0.1, "growth": 0.2},
         "material": {"type": "FibrousWang", **FINITE},
         "loading": {"strain": 0.9},
         "solver": {"initial_increment": 1.0, "min_increment": 0.2, "petsc": {"snes_max_it": 2}},
@@ -244,7 +244,7 @@ def test_finite_strain_3d_octant_matches_radial_solver():
     at the cell); tolerance 0.025."""
     L = 12.0
     ref = solve_radial(FibrousWang(**FINITE), 0.25, L)
-    geo = CellInMatrix(L=L, outer="sphere", dim=3, order=2, h_cell=0.15, growth=0.25)
+    geo = OctantCell(L=L, outer="sphere", order=2, h_cell=0.15, growth=0.25)
     p = CellProblem(geo, FibrousWang(**FINITE), Contraction.isotropic(0.25))
     p.solve()
     err = profile_error(p, ref, np.linspace(1, 10, 46))
@@ -259,8 +259,8 @@ def test_full_box_gives_the_octant_solution():
     the two meshes differ, and so do their discretisation errors).  Measured
     7.2e-3 of the largest displacement; tolerance 0.02."""
     profiles = []
-    for symmetric in (True, False):
-        geo = CellInMatrix(a=0.8, b=1.5, L=5.0, dim=3, symmetric=symmetric, h_cell=0.3, growth=0.4, h_max=1.0, order=2)
+    for model in (OctantCell, FullBoxCell):
+        geo = model(a=0.8, b=1.5, L=5.0, h_cell=0.3, growth=0.4, h_max=1.0, order=2)
         p = CellProblem(geo, FibrousWang(**FINITE), Contraction(0.1, 0.2), degree=2)
         p.solve()
         profiles.append([measures.displacement_profile(p, axis, np.linspace(1.6, 4.5, 12)) for axis in ("r", "z")])

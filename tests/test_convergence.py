@@ -36,7 +36,7 @@ def sphere(R=1.0, E_b=1.0, petsc=None, **solver):
     """A spherical cell (F(X) is measured for spheres) contracting by 20 %
     in a box of 6 R."""
     return Case.from_dict({
-        "geometry": {"type": "CellInMatrix", "R": R, "alpha": 0.0, "L": 6.0 * R, "h_cell": 0.25 * R,
+        "geometry": {"type": "AxisymmetricCell", "R": R, "alpha": 0.0, "L": 6.0 * R, "h_cell": 0.25 * R,
                      "growth": 0.5, "h_max": 2.0 * R},
         "material": {"type": "FibrousWang", "E_b": E_b, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
         "loading": {"strain": 0.2},

@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 BASE = {
-    "geometry": {"type": "CellInMatrix", "a": 1.0, "b": 1.0, "L": 8.0, "h_cell": 0.2, "growth": 0.4},
+    "geometry": {"type": "AxisymmetricCell", "a": 1.0, "b": 1.0, "L": 8.0, "h_cell": 0.2, "growth": 0.4},
     "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
     "loading": {"strain": 0.2},
     "solver": {"degree": 1},

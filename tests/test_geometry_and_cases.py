@@ -6,20 +6,20 @@ import pytest
 
 from fibrousx import meshing
 from fibrousx.case import Case, CaseError
-from fibrousx.geometry import CellInMatrix, GeometryError, Substrate
+from fibrousx.geometry import AxisymmetricCell, CellPairAxisymmetric, FullBoxCell, GeometryError, OctantCell, Substrate
 from fibrousx.loading import Contraction, LoadingError
 
 
 @pytest.mark.parametrize("make, fragment", [
-    (lambda: CellInMatrix(a=5.0, b=5.0, L=4.0), "does not fit in the matrix L = 4"),
-    (lambda: CellInMatrix(z0=1.5, b=2.0), "cells overlap"),
+    (lambda: AxisymmetricCell(a=5.0, b=5.0, L=4.0), "does not fit in the matrix L = 4"),
+    (lambda: CellPairAxisymmetric(d=3.0, b=2.0), "cells overlap"),
     (lambda: Substrate(H=0.0), "H = 0.0: must be a finite number > 0"),
     (lambda: Substrate(H=-1.0), "H = -1.0: must be a finite number > 0"),
     (lambda: Substrate(R=12.0, L=10.0), "does not fit on the disc"),
-    (lambda: CellInMatrix.spheroid(alpha=1.0), r"alpha = 1.0: must be a finite number in \[0, 1\)"),
-    (lambda: CellInMatrix(a=1.0, b=2.0, outer="sphere"), "needs a spherical cell"),
-    (lambda: CellInMatrix(h_cell=0.8), "too coarse"),
-    (lambda: CellInMatrix(order=3), "order = 3: must be one of 1, 2"),
+    (lambda: AxisymmetricCell.spheroid(alpha=1.0), r"alpha = 1.0: must be a finite number in \[0, 1\)"),
+    (lambda: AxisymmetricCell(a=1.0, b=2.0, outer="sphere"), "needs a spherical cell"),
+    (lambda: AxisymmetricCell(h_cell=0.8), "too coarse"),
+    (lambda: AxisymmetricCell(order=3), "order = 3: must be one of 1, 2"),
 ])
 def test_impossible_geometry(make, fragment):
     with pytest.raises(GeometryError, match=fragment):
@@ -27,7 +27,7 @@ def test_impossible_geometry(make, fragment):
 
 
 def test_spheroid_has_equal_volume_and_shape():
-    g = CellInMatrix.spheroid(R=1.0, alpha=2 / 3)
+    g = AxisymmetricCell.spheroid(R=1.0, alpha=2 / 3)
     assert g.a**2 * g.b == pytest.approx(1.0)
     assert 1 - g.a / g.b == pytest.approx(2 / 3)
 
@@ -39,7 +39,7 @@ def test_named_boundaries_cover_the_mesh():
     import dolfinx
     import ufl
 
-    g = CellInMatrix.spheroid(alpha=0.5, L=10.0, h_cell=0.05)
+    g = AxisymmetricCell.spheroid(alpha=0.5, L=10.0, h_cell=0.05)
     m = meshing.mesh(g)
     mesh = m.mesh
     fdim = mesh.topology.dim - 1
@@ -58,10 +58,10 @@ def test_named_boundaries_cover_the_mesh():
 def test_mesh_is_cached_by_parameters_and_builder(mesh_cache, monkeypatch):
     """Into the session's temporary cache, keyed by the parameters and by the
     builder's source: a changed builder never reuses a stale mesh."""
-    g = CellInMatrix(L=8.0, h_cell=0.2)
+    g = AxisymmetricCell(L=8.0, h_cell=0.2)
     first = meshing.mesh(g).path
     assert first.parent == mesh_cache and first.exists() and meshing.mesh(g).path == first
-    assert meshing.mesh(CellInMatrix(L=8.0, h_cell=0.25)).path != first
+    assert meshing.mesh(AxisymmetricCell(L=8.0, h_cell=0.25)).path != first
     monkeypatch.setattr(meshing.inspect, "getsource", lambda obj: "changed builder")
     assert meshing.cache_key(g) != first.stem.split("-")[1]
 
@@ -143,14 +143,14 @@ def test_impossible_contraction(make, fragment):
         make()
 
 
-BASE = {"geometry": {"type": "CellInMatrix", "L": 10.0},
+BASE = {"geometry": {"type": "AxisymmetricCell", "L": 10.0},
         "material": {"type": "NeoHookean", "E_b": 1.0, "nu": 0.3},
         "loading": {"strain": 0.1}}
 
 
 @pytest.mark.parametrize("change, fragment", [
-    ({"geometry": {"type": "CellInMatrix", "Length": 10.0}}, r"\[geometry\]: unknown key 'Length'; allowed: .*L"),
-    ({"geometry": {"type": "Box"}}, r"\[geometry\] type = 'Box': choose one of CellInMatrix, Substrate"),
+    ({"geometry": {"type": "AxisymmetricCell", "Length": 10.0}}, r"\[geometry\]: unknown key 'Length'; allowed: .*L"),
+    ({"geometry": {"type": "Box"}}, r"\[geometry\] type = 'Box': choose one of AxisymmetricCell, CellPairAxisymmetric, OctantCell, FullBoxCell, Substrate"),
     ({"material": {"type": "NeoHookean", "E": 1.0, "nu": 0.3}}, r"\[material\]: unknown key 'E'"),
     ({"material": {"type": "NeoHookean", "E_b": -1.0, "nu": 0.3}}, r"\[material\] NeoHookean: E_b = -1.0: must be"),
     ({"loading": {"strain": 0.1, "beta": 1.0}}, r"\[loading\]: give one of"),
@@ -168,7 +168,7 @@ def test_case_errors_name_the_key(change, fragment):
 
 def test_case_from_toml(tmp_path):
     path = tmp_path / "c.toml"
-    path.write_text('[geometry]\ntype = "CellInMatrix"\nR = 1.0\nalpha = 0.5\nL = 10.0\n'
+    path.write_text('[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nalpha = 0.5\nL = 10.0\n'
                     '[material]\ntype = "FibrousWang"\nE_b = 1.0\nnu = 0.3\nchi = 50.0\nlambda_c = 1.04\nm = 30.0\n'
                     '[loading]\nvolume_contraction = 0.55\nbeta = 1.0\n')
     case = Case.load(path)
@@ -216,16 +216,16 @@ def _measure(m, integrand, tag=None, facet=False):
 #: errors measured with gmsh 4.13.1 (given beside them).
 GEOMETRY_MEASURES = {
     # polygonal (order 1) quarter ellipse: O(h²) area lost at the cell, 1.7e-5 of the volume
-    "axisymmetric box": (CellInMatrix(a=0.8, b=1.5, L=6.0, h_cell=0.2, growth=0.5),
+    "axisymmetric box": (AxisymmetricCell(a=0.8, b=1.5, L=6.0, h_cell=0.2, growth=0.5),
                          (np.pi * 6.0**3 - 2 / 3 * np.pi * 0.8**2 * 1.5, None), (5e-5, None)),
     # curved (order 2) arcs: 7.4e-5 (the coarse outer arc), 3.1e-6 (the cell)
-    "axisymmetric shell": (CellInMatrix(L=6.0, outer="sphere", order=2, h_cell=0.2, growth=0.5),
+    "axisymmetric shell": (AxisymmetricCell(L=6.0, outer="sphere", order=2, h_cell=0.2, growth=0.5),
                            (2 / 3 * np.pi * (6.0**3 - 1), 2 * np.pi), (2.2e-4, 1e-5)),
     # faceted (order 1) sphere, h = 0.3 at the cell: 5.3e-4 and 1.46e-2
-    "3D octant": (CellInMatrix(L=3.0, dim=3, h_cell=0.3, growth=0.5, h_max=1.0),
+    "3D octant": (OctantCell(L=3.0, h_cell=0.3, growth=0.5, h_max=1.0),
                   (27.0 - np.pi / 6, np.pi / 2), (1.6e-3, 4.4e-2)),
     # the whole faceted spheroid: 1.1e-3
-    "3D full box": (CellInMatrix(a=0.8, b=1.2, L=2.5, dim=3, symmetric=False, h_cell=0.3, growth=0.6, h_max=1.0),
+    "3D full box": (FullBoxCell(a=0.8, b=1.2, L=2.5, h_cell=0.3, growth=0.6, h_max=1.0),
                     (125.0 - 4 / 3 * np.pi * 0.8**2 * 1.2, None), (3.4e-3, None)),
     # straight boundaries only: exact to round-off (0 and 2.2e-16)
     "substrate": (Substrate(R=1.0, H=2.0, L=6.0, h_cell=0.2, growth=0.5), (np.pi * 36.0 * 2.0, np.pi), (1e-14, 1e-14)),
@@ -260,7 +260,7 @@ def test_geometry_order_of_the_curved_boundary(order, rate_expected, error_toler
     errors."""
     errors = []
     for h in (0.2, 0.1):
-        g = CellInMatrix(L=3.0, outer="sphere", order=order, h_cell=h, growth=0.5)
+        g = AxisymmetricCell(L=3.0, outer="sphere", order=order, h_cell=h, growth=0.5)
         m = meshing.mesh(g)
         errors.append(abs(_measure(m, lambda x: 1.0 + 0 * x[0], m.tag("cell"), facet=True) / (np.pi / 2) - 1))
     rate = np.log2(errors[0] / errors[1])

@@ -25,7 +25,7 @@ comm = MPI.COMM_WORLD
 #: A small 3D octant of a spherical shell (a committed mesh, 22 kB), P2: enough
 #: unknowns for GAMG to build more than one level.
 OCTANT = {
-    "geometry": {"type": "CellInMatrix", "L": 4.0, "dim": 3, "outer": "sphere", "order": 2, "h_cell": 0.35,
+    "geometry": {"type": "OctantCell", "L": 4.0, "outer": "sphere", "order": 2, "h_cell": 0.35,
                  "growth": 0.5, "h_max": 1.0},
     "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.02, "m": 30.0},
     "loading": {"strain": 0.2},
@@ -163,7 +163,7 @@ def test_sweep_with_two_ranks_per_case(tmp_path_factory):
     from fibrousx.cli import main
 
     out = shared_dir(tmp_path_factory, "sweep")
-    base = {"geometry": {"type": "CellInMatrix", "L": 8.0, "h_cell": 0.2, "growth": 0.4},
+    base = {"geometry": {"type": "AxisymmetricCell", "L": 8.0, "h_cell": 0.2, "growth": 0.4},
             "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
             "loading": {"strain": 0.2}, "solver": {"degree": 1}}
     # a study file is TOML; JSON's numbers, strings and lists are TOML values

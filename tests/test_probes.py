@@ -23,7 +23,7 @@ NAN, INF = math.nan, math.inf
 DROP = object()  # remove the key from the base case
 
 BASE = {
-    "geometry": {"type": "CellInMatrix", "R": 1.0, "alpha": 0.0, "L": 10.0, "h_cell": 0.2},
+    "geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 0.0, "L": 10.0, "h_cell": 0.2},
     "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
     "loading": {"volume_contraction": 0.55, "beta": 0.0},
 }
@@ -118,10 +118,7 @@ CASE_PROBES = [
     *_bad_values("geometry", "L", [NAN, INF, 1e300, -10.0, True]),
     *_bad_values("geometry", "alpha", [NAN, 1.0, -0.1, "0", True]),
     *_bad_values("geometry", "R", [NAN, 0.0, -1.0, "1"]),
-    *_bad_values("geometry", "dim", [True, 2.0, 4]),
     *_bad_values("geometry", "outer", [5, "cube"]),
-    *_bad_values("geometry", "symmetric", ["false", 0]),
-    *_bad_values("geometry", "z0", [NAN, -1.0]),
     ("geometry.a with alpha", changed(("geometry", "a", 1.0)), ("[geometry]", "a")),
     ("geometry.type missing", changed(("geometry", "type", DROP)), ("[geometry]", "type")),
     ("geometry.unknown key", changed(("geometry", "Length", 3.0)), ("[geometry]", "Length")),
@@ -543,11 +540,10 @@ LIB_PROBES = [
      ("volume_contraction",)),
     ("Contraction.from_volume(beta=True)", "loading.Contraction.from_volume(0.5, True)", "loading.LoadingError",
      ("beta",)),
-    ("CellInMatrix(dim=True)", "geometry.CellInMatrix(dim=True)", "geometry.GeometryError", ("dim",)),
-    ("CellInMatrix(symmetric='no')", "geometry.CellInMatrix(symmetric='no')", "geometry.GeometryError",
-     ("symmetric",)),
-    ("spheroid(R=nan)", "geometry.CellInMatrix.spheroid(R=nan)", "geometry.GeometryError", ("R",)),
-    ("spheroid(alpha='0')", "geometry.CellInMatrix.spheroid(alpha='0')", "geometry.GeometryError", ("alpha",)),
+    ("OctantCell(outer=True)", "geometry.OctantCell(outer=True)", "geometry.GeometryError", ("outer",)),
+    ("CellPairAxisymmetric(d=nan)", "geometry.CellPairAxisymmetric(d=nan)", "geometry.GeometryError", ("d",)),
+    ("spheroid(R=nan)", "geometry.AxisymmetricCell.spheroid(R=nan)", "geometry.GeometryError", ("R",)),
+    ("spheroid(alpha='0')", "geometry.OctantCell.spheroid(alpha='0')", "geometry.GeometryError", ("alpha",)),
     ("FibrousWang(no chi)", f"materials.FibrousWang({W})", "materials.MaterialError", ("chi", "E_f")),
     ("FibrousWang(m=True)", f"materials.FibrousWang({W.replace('m=1.0', 'm=True')}, chi=1.0)",
      "materials.MaterialError", ("m",)),

@@ -23,7 +23,7 @@ STRAIN, L = 0.25, 20.0
 #: A slab along the equatorial radius beside the cell, 1 ≤ x ≤ 10.5 (past
 #: X_t = 7.7, so elements straddle the fibres' transition λc ± λt/2), and
 #: 0 ≤ y, z ≤ 0.5 R; graded as the project's meshes by default: element size
-#: h_cell + growth·(X − R) along x (CellInMatrix's h_cell = 0.1, growth = 0.2).
+#: h_cell + growth·(X − R) along x (AxisymmetricCell's h_cell = 0.1, growth = 0.2).
 H_CELL, GROWTH, CELLS_ALONG = 0.1, 0.2, 15
 
 #: Degrees assembled, the last one the reference.

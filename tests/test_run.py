@@ -13,7 +13,7 @@ from fibrousx.run import run
 CASE_TOML = """
 name = "spheroid"
 [geometry]
-type = "CellInMatrix"
+type = "AxisymmetricCell"
 R = 1.0
 alpha = 0.6667
 L = 10.0

@@ -120,13 +120,13 @@ def _gmsh_count(geometry):
 
 
 def _geometries():
-    from fibrousx.geometry import CellInMatrix, Substrate, SubstratePair
+    from fibrousx.geometry import AxisymmetricCell, CellPairAxisymmetric, OctantCell, Substrate, SubstratePair
 
-    return {"cell 2D": CellInMatrix(L=20.0, h_cell=0.1),
-            "spheroid 2D": CellInMatrix.spheroid(alpha=0.6, L=20.0, h_cell=0.05, growth=0.1),
-            "cell pair 2D": CellInMatrix(L=20.0, z0=3.0, h_cell=0.05),
-            "spherical shell 2D": CellInMatrix(L=10.0, outer="sphere", h_cell=0.05, growth=0.3),
-            "octant 3D": CellInMatrix(L=8.0, dim=3, h_cell=0.2, growth=0.3),
+    return {"cell 2D": AxisymmetricCell(L=20.0, h_cell=0.1),
+            "spheroid 2D": AxisymmetricCell.spheroid(alpha=0.6, L=20.0, h_cell=0.05, growth=0.1),
+            "cell pair 2D": CellPairAxisymmetric(L=20.0, d=6.0, h_cell=0.05),
+            "spherical shell 2D": AxisymmetricCell(L=10.0, outer="sphere", h_cell=0.05, growth=0.3),
+            "octant 3D": OctantCell(L=8.0, h_cell=0.2, growth=0.3),
             "substrate": Substrate(h_cell=0.05),
             "substrate pair 3D": SubstratePair(h_cell=0.3, growth=0.3)}
 
@@ -146,12 +146,12 @@ def test_element_estimate_scales_and_guards():
     import time
 
     from fibrousx.case import MAX_ELEMENTS, Case, CaseError
-    from fibrousx.geometry import CellInMatrix
+    from fibrousx.geometry import AxisymmetricCell
 
-    coarse = CellInMatrix(L=5.0, h_cell=0.2, growth=1e-9, h_max=0.2).estimated_elements()
-    fine = CellInMatrix(L=5.0, h_cell=0.1, growth=1e-9, h_max=0.1).estimated_elements()
+    coarse = AxisymmetricCell(L=5.0, h_cell=0.2, growth=1e-9, h_max=0.2).estimated_elements()
+    fine = AxisymmetricCell(L=5.0, h_cell=0.1, growth=1e-9, h_max=0.1).estimated_elements()
     assert fine / coarse == pytest.approx(4.0, rel=0.02)  # measured 4.00
-    case = {"geometry": {"type": "CellInMatrix", "L": 20.0, "h_cell": 1e-9},
+    case = {"geometry": {"type": "AxisymmetricCell", "L": 20.0, "h_cell": 1e-9},
             "material": {"type": "NeoHookean", "E_b": 1.0, "nu": 0.3}, "loading": {"strain": 0.1}}
     tic = time.perf_counter()
     with pytest.raises(CaseError, match=f"max_elements = {MAX_ELEMENTS}"):
@@ -169,10 +169,10 @@ import sys
 for name in ("dolfinx", "gmsh", "petsc4py", "basix"):
     sys.modules[name] = None
 from fibrousx.case import Case, CaseError
-case = Case.from_dict({"geometry": {"type": "CellInMatrix", "L": 10.0}, "loading": {"strain": 0.1},
+case = Case.from_dict({"geometry": {"type": "AxisymmetricCell", "L": 10.0}, "loading": {"strain": 0.1},
                        "material": {"type": "NeoHookean", "E_b": 1.0, "nu": 0.3}, "boundaries": {"outer_r": "fixed"}})
 try:
-    Case.from_dict({"geometry": {"type": "CellInMatrix", "L": 10.0}, "loading": {"strain": 0.1},
+    Case.from_dict({"geometry": {"type": "AxisymmetricCell", "L": 10.0}, "loading": {"strain": 0.1},
                     "material": {"type": "NeoHookean", "E_b": 1.0, "nu": 0.3}, "measures": {"lambda_c": 0.5}})
 except CaseError as exc:
     print(exc)

@@ -50,7 +50,7 @@ def case(name, material, outer, quick):
     h, growth = MESH["quick" if quick else "full"]
     return Case.from_dict({
         "name": name.replace(" ", "_").replace(",", "").replace("=", ""),
-        "geometry": {"type": "CellInMatrix", "a": 1.0, "b": 1.0, "L": L, "h_cell": h, "growth": growth, "h_max": 10.0},
+        "geometry": {"type": "AxisymmetricCell", "a": 1.0, "b": 1.0, "L": L, "h_cell": h, "growth": growth, "h_max": 10.0},
         "material": MATERIALS[material],
         "loading": {"strain": CONTRACTION},
         "boundaries": {"outer_r": outer, "outer_z": outer},

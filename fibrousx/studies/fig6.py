@@ -35,7 +35,7 @@ MESH = {"quick": (0.1, 0.25), "full": (0.05, 0.1)}
 def matrix_case(name, material, quick):
     h, growth = MESH["quick" if quick else "full"]
     return Case.from_dict({"name": f"matrix_{name}", "material": MATERIALS[material],
-                           "geometry": {"type": "CellInMatrix", "a": 1.0, "b": 1.0, "z0": D / 2, "L": 20.0,
+                           "geometry": {"type": "CellPairAxisymmetric", "a": 1.0, "b": 1.0, "d": D, "L": 20.0,
                                         "h_cell": h, "growth": growth},
                            "loading": {"volume_contraction": 0.55, "beta": 0.0},
                            "measures": {"lambda_c": LAMBDA_C}})

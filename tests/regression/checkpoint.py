@@ -49,14 +49,14 @@ def case_dicts() -> dict:
     cases["fig6_pair"] = fig6.matrix_case("fibrous", "fibrous", quick=True).source
     cases["fig6_substrate_pair"] = fig6.substrate_case("neo-Hookean", "neo-Hookean", quick=True).source
     # fig7 re-uses fig3's sphere and fig5's substrate with another material: covered above
-    cases["shell"] = {"geometry": {"type": "CellInMatrix", "L": 10.0, "outer": "sphere", "order": 2,
+    cases["shell"] = {"geometry": {"type": "AxisymmetricCell", "L": 10.0, "outer": "sphere", "order": 2,
                                    "h_cell": 0.1, "growth": 0.2}, "material": NEO, "loading": SMALL}
-    octant = {"L": 4.0, "dim": 3, "order": 2, "h_cell": 0.35, "growth": 0.5, "h_max": 1.0}
-    cases["octant_ball"] = {"geometry": {"type": "CellInMatrix", **octant, "outer": "sphere"},
+    octant = {"L": 4.0, "order": 2, "h_cell": 0.35, "growth": 0.5, "h_max": 1.0}
+    cases["octant_ball"] = {"geometry": {"type": "OctantCell", **octant, "outer": "sphere"},
                             "material": NEO, "loading": SMALL}
-    cases["octant_box"] = {"geometry": {"type": "CellInMatrix", **octant}, "material": NEO,
+    cases["octant_box"] = {"geometry": {"type": "OctantCell", **octant}, "material": NEO,
                            "loading": {"epsilon_a": 0.1, "epsilon_b": 0.2}, "solver": {"degree": 1}}
-    cases["full_box"] = {"geometry": {"type": "CellInMatrix", "L": 3.0, "dim": 3, "symmetric": False,
+    cases["full_box"] = {"geometry": {"type": "FullBoxCell", "L": 3.0,
                                       "h_cell": 0.35, "growth": 0.5, "h_max": 1.0, "a": 0.8, "b": 1.25},
                          "material": NEO, "loading": {"epsilon_a": 0.1, "epsilon_b": 0.2}, "solver": {"degree": 1}}
     return {name: {**d, "name": name} for name, d in cases.items()}
