@@ -16,6 +16,9 @@ boundaries, solver), read from TOML or a dict.
     [measures]           lambda_c (aligned region; default the material's)
     name                 names the output folder: letters, digits, spaces
                          and _.,=+()- only (default the file's name)
+    schema               2: the case-file schema (:mod:`fibrousx.schema`);
+                         required in a TOML case file, and a schema-1 case
+                         (CellInMatrix) is refused with the geometry to use
 
 Every unknown key is reported with the keys allowed in its place, every bad
 value with its section, key and what it must be; nothing needs DOLFINx or
@@ -38,13 +41,14 @@ from fibrousx.geometry import GEOMETRIES, SpheroidalCell, boundary_conditions
 from fibrousx.loading import Contraction
 from fibrousx.materials import MATERIALS
 from fibrousx.results import read_document
+from fibrousx.schema import OLD_TYPE, SCHEMA, refusal
 
 
 class CaseError(UserError):
     """An invalid case configuration."""
 
 
-SECTIONS = ("name", "geometry", "material", "loading", "boundaries", "solver", "measures")
+SECTIONS = ("schema", "name", "geometry", "material", "loading", "boundaries", "solver", "measures")
 SOLVER_KEYS = ("degree", "initial_increment", "min_increment", "max_increment", "max_elements", "petsc")
 LOADING_FORMS = (("strain",), ("epsilon_a", "epsilon_b"), ("volume_contraction", "beta"))
 MEASURES_KEYS = ("lambda_c",)
@@ -87,6 +91,8 @@ def section_keys(section, table) -> tuple | None:
 
 
 def _geometry(table):
+    if table.get("type") == OLD_TYPE:
+        raise CaseError(refusal(table))
     cls, kw = _typed("geometry", table, GEOMETRIES)
     allowed = section_keys("geometry", table)[1:]
     if issubclass(cls, SpheroidalCell):  # semi-axes a, b or size R and shape alpha, not both
@@ -178,6 +184,9 @@ class Case:
         naming the section and key, raised before anything is built."""
         validation.table("a case", d, CaseError)
         _unknown("case", d, SECTIONS)
+        if "schema" in d and (d["schema"] is True or d["schema"] != SCHEMA):
+            raise CaseError(f"schema = {validation.show(d['schema'])}: this fibrousx reads schema {SCHEMA} case files; "
+                            "convert a schema-1 file with `fibrousx migrate OLD.toml > NEW.toml`")
         name = validation.file_name("name", d.get("name", name), CaseError)
         for key in ("geometry", "material", "loading"):
             if key not in d:
@@ -215,6 +224,11 @@ class Case:
         if not isinstance(d, dict) or not d:
             raise CaseError(f"{path}: {'empty' if d == {} else 'not a'} case file (a case has sections "
                             "[geometry], [material] and [loading])")
+        geometry = d.get("geometry")
+        if path.suffix != ".json" and "schema" not in d and not (isinstance(geometry, dict)
+                                                                 and geometry.get("type") == OLD_TYPE):
+            raise CaseError(f"{path}: no schema = {SCHEMA} line: a case file states its schema at its top "
+                            f"(a schema-1 file is converted by `fibrousx migrate {path.name} > NEW.toml`)")
         if "name" not in d:
             validation.file_name(f"name (from the file name {path.name})", path.stem, CaseError)
         return cls.from_dict(d, name=path.stem)
@@ -228,6 +242,7 @@ class Case:
 
     def parameters(self) -> dict:
         return {
+            "schema": SCHEMA,
             "name": self.name,
             "geometry": self.geometry.parameters(),
             "material": {"type": type(self.material).__name__, **self.material.parameters()},

@@ -158,6 +158,22 @@ def cmd_run(args):
     log.info("wrote %s", out)
 
 
+def cmd_migrate(args):
+    """Print a schema-1 case or study file in schema 2 (:func:`fibrousx.schema.migrate_text`), validated."""
+    import tomllib
+
+    from fibrousx import sweep
+    from fibrousx.case import Case, CaseError
+    from fibrousx.results import read_document
+    from fibrousx.schema import migrate_text
+
+    read_document(args.file, tomllib.loads, CaseError)  # one sentence for an unreadable file
+    text = migrate_text(read_document(args.file, str, CaseError))
+    d = tomllib.loads(text)
+    sweep.expand(d) if "base" in d else Case.from_dict(d, name=Path(args.file).stem)
+    sys.stdout.write(text)
+
+
 def cmd_sweep(args):
     from fibrousx import sweep
     from fibrousx.results import read_status
@@ -346,6 +362,10 @@ def build_parser():
     c.add_argument("--out", help="output folder (default output/<case name>)")
     c.add_argument("--no-fields", action="store_true", help="skip the ParaView files")
     c.set_defaults(func=cmd_run)
+
+    m = sub.add_parser("migrate", help="print a schema-1 case or study file in the current schema (2)")
+    m.add_argument("file", help="OLD.toml (the result goes to standard output: > NEW.toml)")
+    m.set_defaults(func=cmd_migrate)
 
     w = sub.add_parser("sweep", help="run every case of a study (grid or list), resumable; writes table.csv")
     w.add_argument("study", help="STUDY.toml")

@@ -29,6 +29,21 @@ def test_curve_bad_parameter_is_reported(tmp_path):
     assert "Traceback" not in p.stderr
 
 
+def test_migrate_prints_the_schema_2_study(tmp_path):
+    """A schema-1 study (the 3D octant of fig3e's base) migrates to one that
+    sweeps; an old case that cannot be read is one sentence, exit 2."""
+    from pathlib import Path
+
+    old = (Path(__file__).parents[1] / "fibrousx" / "studies" / "fig3e.toml").read_text()
+    old = old.replace('type = "AxisymmetricCell"', 'type = "CellInMatrix"\ndim = 3').replace("schema = 2\n", "")
+    (tmp_path / "old.toml").write_text(old)
+    p = run("migrate", str(tmp_path / "old.toml"))
+    assert p.returncode == 0, p.stderr
+    assert 'type = "OctantCell"' in p.stdout and "dim" not in p.stdout and "[base]\nschema = 2\n" in p.stdout
+    p = run("migrate", str(tmp_path / "missing.toml"))
+    assert p.returncode == 2 and "missing.toml: no such file" in p.stderr and "Traceback" not in p.stderr
+
+
 def test_fit_from_csv(tmp_path):
     from fibrousx import curves
     from fibrousx.fit import write_csv

@@ -62,7 +62,7 @@ def toml(d, indent=""):
 
 
 def write_case(path, d):
-    path.write_text(toml(d) + "\n")
+    path.write_text(toml({"schema": 2, **d}) + "\n")
     return path
 
 

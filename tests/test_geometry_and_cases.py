@@ -1,6 +1,8 @@
 """Geometry, contraction and case validation: impossible input is rejected
 before gmsh or PETSc run, with the offending key named."""
 
+import tomllib
+
 import numpy as np
 import pytest
 
@@ -168,7 +170,7 @@ def test_case_errors_name_the_key(change, fragment):
 
 def test_case_from_toml(tmp_path):
     path = tmp_path / "c.toml"
-    path.write_text('[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nalpha = 0.5\nL = 10.0\n'
+    path.write_text('schema = 2\n[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nalpha = 0.5\nL = 10.0\n'
                     '[material]\ntype = "FibrousWang"\nE_b = 1.0\nnu = 0.3\nchi = 50.0\nlambda_c = 1.04\nm = 30.0\n'
                     '[loading]\nvolume_contraction = 0.55\nbeta = 1.0\n')
     case = Case.load(path)
@@ -266,3 +268,65 @@ def test_geometry_order_of_the_curved_boundary(order, rate_expected, error_toler
     rate = np.log2(errors[0] / errors[1])
     print(f"order {order}: arc length errors {errors}, rate {rate:.2f}")
     assert abs(rate - rate_expected) < 0.2 and errors[-1] < error_tolerance
+
+
+# -- the case-file schema (fibrousx.schema) ------------------------------------
+OLD_PAIR = """# a pair of cells, schema 1
+name = "pair"
+[geometry]
+type = "CellInMatrix"   # the old name
+a = 1.0
+b = 1.0
+z0 = 4.0
+L = 12.0
+h_cell = 0.2
+[material]
+type = "NeoHookean"
+E_b = 1.0
+nu = 0.3
+[loading]
+strain = 0.1
+[boundaries]
+outer_r = "fixed"
+"""
+
+
+@pytest.mark.parametrize("flags, new", [
+    ({}, "AxisymmetricCell"), ({"z0": 3.0}, "'CellPairAxisymmetric', d = 6.0"),
+    ({"dim": 3}, "'OctantCell' without dim"), ({"dim": 3, "symmetric": False}, "'FullBoxCell' without dim, symmetric"),
+])
+def test_schema_1_geometry_is_refused_with_the_new_one(flags, new):
+    d = {**BASE, "geometry": {"type": "CellInMatrix", "L": 10.0, **flags}}
+    with pytest.raises(CaseError, match="fibrousx migrate") as info:
+        Case.from_dict(d)
+    assert new in str(info.value) and str(info.value).count(". ") == 0  # one sentence
+
+
+def test_case_file_states_its_schema(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text(OLD_PAIR.replace('"CellInMatrix"', '"CellPairAxisymmetric"').replace("z0 = 4.0", "d = 8.0"))
+    with pytest.raises(CaseError, match="no schema = 2 line"):
+        Case.load(path)
+    path.write_text("schema = 1\n" + path.read_text())
+    with pytest.raises(CaseError, match="schema = 1: this fibrousx reads schema 2"):
+        Case.load(path)
+
+
+def test_migrate_gives_the_schema_2_case_the_flags_meant(tmp_path):
+    """The pair at z0 = 4 becomes CellPairAxisymmetric at d = 8; the 3D
+    octant's plane x = L "outer_r" becomes "outer_x"; comments stay; a
+    schema-2 file comes back unchanged."""
+    from fibrousx.schema import migrate_text
+
+    new = migrate_text(OLD_PAIR)
+    assert "# the old name" in new and new.startswith("# a pair of cells, schema 1\nname = \"pair\"\nschema = 2\n")
+    path = tmp_path / "new.toml"
+    path.write_text(new)
+    case = Case.load(path)
+    assert (type(case.geometry).__name__, case.geometry.d, case.geometry.cell_centre) == ("CellPairAxisymmetric", 8.0,
+                                                                                       (0.0, 4.0))
+    assert case.parameters()["schema"] == 2 and case.boundaries == {"outer_r": "fixed"}
+    octant = OLD_PAIR.replace("z0 = 4.0", "dim = 3\nsymmetric = true")
+    case = Case.from_dict(tomllib.loads(migrate_text(octant)))
+    assert type(case.geometry).__name__ == "OctantCell" and case.boundaries == {"outer_x": "fixed"}
+    assert migrate_text(new) == new

@@ -23,6 +23,7 @@ NAN, INF = math.nan, math.inf
 DROP = object()  # remove the key from the base case
 
 BASE = {
+    "schema": 2,
     "geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 0.0, "L": 10.0, "h_cell": 0.2},
     "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
     "loading": {"volume_contraction": 0.55, "beta": 0.0},

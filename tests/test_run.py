@@ -11,6 +11,7 @@ from fibrousx.case import Case
 from fibrousx.run import run
 
 CASE_TOML = """
+schema = 2
 name = "spheroid"
 [geometry]
 type = "AxisymmetricCell"
@@ -41,6 +42,7 @@ def test_fibrousx_run_writes_everything(tmp_path):
     res = json.loads((tmp_path / "out" / "results.json").read_text())
     assert res["status"] == "converged"
     assert res["case"]["material"]["chi"] == 50.0 and res["case"]["contraction"]["beta"] == 1.0
+    assert res["case"]["schema"] == 2  # the case-file schema it was read in
     assert res["mesh"]["cells"] > 100 and res["dofs"] > 0
     assert res["steps"] and all("iterations" in s for s in res["steps"])
     assert {"fibrousx", "dolfinx"} <= set(res["provenance"])
