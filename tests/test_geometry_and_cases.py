@@ -57,6 +57,19 @@ def test_named_boundaries_cover_the_mesh():
     assert length == pytest.approx(quarter, rel=3.3e-4)
 
 
+def test_boundary_names_come_from_the_mesh_file():
+    """The facet groups of the file are the geometry's records, by name and
+    tag (the 3D octant: planes named sym_x ... outer_z); a name the file lacks
+    is refused with the names it has."""
+    g = OctantCell(L=3.0, h_cell=0.3, growth=0.5, h_max=1.0)
+    m = meshing.mesh(g)
+    facets = {name: tag for name, (dim, tag) in m.physical_groups.items() if dim == 2}
+    assert facets == {b.name: b.tag for b in g.boundaries}
+    assert sorted(facets) == ["cell", "outer_x", "outer_y", "outer_z", "sym_x", "sym_y", "sym_z"]
+    with pytest.raises(KeyError, match="no boundary named 'axis'; its boundaries are cell, outer_x"):
+        m.facets("axis")
+
+
 def test_mesh_is_cached_by_parameters_and_builder(mesh_cache, monkeypatch):
     """Into the session's temporary cache, keyed by the parameters and by the
     builder's source: a changed builder never reuses a stale mesh."""
