@@ -54,7 +54,8 @@ class Boundary:
     imposed: bool = False
 
 
-#: The cell interface, moved by the contraction (Sec. 2.3).
+#: The cell interface of a cell in a matrix, moved by the contraction (Sec. 2.3); a
+#: patch on a substrate is the plane part of its top surface.
 CELL = Boundary("cell", 1, None, None)
 
 

@@ -75,7 +75,8 @@ class SpheroidalCell(Geometry):
         if extent >= self.L:
             raise GeometryError(f"{name}: the cell (extent {extent:g}) does not fit in the matrix L = {self.L:g}")
         if self.h_cell > min(self.a, self.b) / 2:
-            raise GeometryError(f"{name}: h_cell = {self.h_cell:g} is too coarse for a cell of semi-axes {self.a:g}, {self.b:g}")
+            raise GeometryError(f"{name}: h_cell = {self.h_cell:g} is too coarse for a cell of semi-axes "
+                                f"{self.a:g}, {self.b:g}")
 
     def _refinement(self):
         a, b, z0, L = self.a, self.b, self.cell_centre[-1], self.L
@@ -199,7 +200,8 @@ class CellPairAxisymmetric(SpheroidalCell):
     def check(self):
         validation.validate(self, GeometryError)  # the fields before comparing them
         if self.d <= 2 * self.b:
-            raise GeometryError(f"{type(self).__name__}: cells overlap: centre distance d = {self.d:g} <= 2b = {2 * self.b:g}")
+            raise GeometryError(f"{type(self).__name__}: cells overlap: centre distance d = {self.d:g} "
+                                f"<= 2b = {2 * self.b:g}")
         super().check()
 
     def build(self, gmsh):
@@ -248,6 +250,7 @@ class FullBoxCell(SpheroidalCell):
         eps = 1e-4 * L  # OCC bounding boxes are loose by ~1e-6 L
         groups = {b.name: [] for b in self.boundaries}
         for tag, box in self.bounding_boxes(gmsh):
-            face = [n for k, n in enumerate(("outer_x", "outer_y", "outer_z")) if box[k] > L - eps or box[3 + k] < -L + eps]
+            face = [n for k, n in enumerate(("outer_x", "outer_y", "outer_z"))
+                    if box[k] > L - eps or box[3 + k] < -L + eps]
             groups[face[0] if face else "cell"].append(tag)
         self._finish(gmsh, groups)

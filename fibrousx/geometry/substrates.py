@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fibrousx.geometry.base import CELL, Boundary, Geometry, GeometryError, length, symmetry
+from fibrousx.geometry.base import Boundary, Geometry, GeometryError, length, symmetry
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -24,8 +24,8 @@ class Substrate(Geometry):
 
     EXTENT = ("L", "H")
     #: the bottom clamped to the glass, all other surfaces traction-free
-    boundaries = (CELL, symmetry("axis", 2, 0), Boundary("bottom", 3, 1, "fixed"), Boundary("side", 4, 0, "free"),
-                  Boundary("free_top", 5, 1, "free"))
+    boundaries = (Boundary("cell", 1, 1, None), symmetry("axis", 2, 0), Boundary("bottom", 3, 1, "fixed"),
+                  Boundary("side", 4, 0, "free"), Boundary("free_top", 5, 1, "free"))
     LENGTHS = Geometry.LENGTHS + ("R", "H", "L")
     interface_components = (0,)  # the patch's radial displacement only
     cell_centre = (0.0, 0.0)
@@ -74,8 +74,8 @@ class SubstratePair(Geometry):
     axisymmetric = False
     EXTENT = ("Lx", "Ly", "H")
     #: the bottom clamped, the outer sides and the rest of the top free
-    boundaries = (CELL, symmetry("sym_x", 2, 0), symmetry("sym_y", 3, 1), Boundary("side_x", 4, 0, "free"),
-                  Boundary("side_y", 5, 1, "free"), Boundary("bottom", 6, 2, "fixed"),
+    boundaries = (Boundary("cell", 1, 2, None), symmetry("sym_x", 2, 0), symmetry("sym_y", 3, 1),
+                  Boundary("side_x", 4, 0, "free"), Boundary("side_y", 5, 1, "free"), Boundary("bottom", 6, 2, "fixed"),
                   Boundary("free_top", 7, 2, "free"))
     LENGTHS = Geometry.LENGTHS + ("R", "d", "H", "Lx", "Ly")
     interface_components = (0, 1)
