@@ -29,6 +29,14 @@ from fibrousx.solver import take_petsc_options
 MATERIAL = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.04, m=30.0)
 
 
+def geometry(case, h=None, growth=None):
+    """The cell in matrix of ``case`` (mesh size ``h`` at the cell)."""
+    if case == "octant":
+        return CellInMatrix(L=20.0, dim=3, order=2, h_cell=h or 0.1, growth=growth or 0.15, h_max=2.0)
+    alpha = 2 / 3 if case == "spheroid" else 0.0
+    return CellInMatrix.spheroid(alpha=alpha, L=20.0, order=2, h_cell=h or 0.05, growth=growth or 0.1)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", choices=("sphere", "spheroid", "octant"))
@@ -37,11 +45,7 @@ def main():
     args = p.parse_args(take_petsc_options(sys.argv[1:]))
     comm = MPI.COMM_WORLD
     contraction = Contraction.from_volume(0.55, 1.0 if args.case == "spheroid" else 0.0)
-    if args.case == "octant":
-        geo = CellInMatrix(L=20.0, dim=3, order=2, h_cell=args.h or 0.1, growth=args.growth or 0.15, h_max=2.0)
-    else:
-        alpha = 2 / 3 if args.case == "spheroid" else 0.0
-        geo = CellInMatrix.spheroid(alpha=alpha, L=20.0, order=2, h_cell=args.h or 0.05, growth=args.growth or 0.1)
+    geo = geometry(args.case, args.h, args.growth)
     t0 = time.perf_counter()
     problem = CellProblem(geo, MATERIAL, contraction)
     setup = time.perf_counter() - t0

@@ -1,0 +1,125 @@
+"""What a load-stepped cell solve costs: Newton iterations, Jacobian and
+residual assemblies, linear solves, wall time to the full load.
+
+    stack/run python3 benchmarks/bench_newton.py sphere spheroid
+    stack/run python3 benchmarks/bench_newton.py spheroid -fibrousx_snes_linesearch_type bt
+
+Cases, material and meshes as in ``benchmarks/bench_cells.py`` (λc = 1.04,
+χ = 50, m = 30, default λt, L/R = 20, 55 % volume contraction, h = R/20 at
+the cell, P2).  Every count includes the failed attempts and the check's
+extra linear solve (:meth:`fibrousx.solver.NewtonSolver.check`); with LU
+each linear solve after a new Jacobian is one factorisation.  Times: mesh
+(gmsh and DOLFINx), forms (JIT and set-up) and the solve, separately;
+``--fields FILE`` saves the final displacement (``.npy``) and, if FILE
+exists already, prints the relative difference to it instead.
+PETSc options pass through (``-fibrousx_snes_type newtontr`` etc.).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import sys
+import time
+
+import numpy as np
+from mpi4py import MPI
+
+import fibrousx.problem
+from bench_cells import MATERIAL, geometry
+from fibrousx.loading import Contraction
+from fibrousx.problem import CellProblem
+from fibrousx.solver import NewtonSolver, take_petsc_options
+
+
+class Counts:
+    """Assemblies and linear solves of every NewtonSolver made after
+    :meth:`install` (wraps its callbacks, so SNES calls the counted ones)."""
+
+    def __init__(self):
+        self.jacobians = self.residuals = self.linear_solves = self.linear_iterations = 0
+
+    def install(self):
+        residual, jacobian, solve = NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve
+        counts = self
+
+        def counted_residual(solver, snes, x, b):
+            counts.residuals += 1
+            residual(solver, snes, x, b)
+
+        def counted_jacobian(solver, snes, x, A, P):
+            counts.jacobians += 1
+            jacobian(solver, snes, x, A, P)
+
+        def counted_solve(solver):
+            result = solve(solver)
+            # SNES's own linear solves, then the check's one (it runs after SNES)
+            counts.linear_solves += solver.snes.getIterationNumber()
+            counts.linear_iterations += solver.snes.getLinearSolveIterations()
+            if result.converged or result.reason.startswith("REFUSED"):
+                counts.linear_solves += 1
+                counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
+            return result
+
+        NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve = (
+            counted_residual, counted_jacobian, counted_solve)
+
+
+def run(case, fields=None):
+    comm = MPI.COMM_WORLD
+    counts = Counts()
+    counts.install()
+    mesh_seconds = []
+    mesh = fibrousx.problem.meshing.mesh
+
+    def timed_mesh(*args, **kwargs):
+        tic = time.perf_counter()
+        out = mesh(*args, **kwargs)
+        mesh_seconds.append(time.perf_counter() - tic)
+        return out
+
+    fibrousx.problem.meshing.mesh = timed_mesh
+    contraction = Contraction.from_volume(0.55, 1.0 if case == "spheroid" else 0.0)
+    t0 = time.perf_counter()
+    problem = CellProblem(geometry(case), MATERIAL, contraction)
+    setup = time.perf_counter() - t0
+    fibrousx.problem.meshing.mesh = mesh
+    t1 = time.perf_counter()
+    steps = problem.solve()
+    solve = time.perf_counter() - t1
+    mem = comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, op=MPI.SUM)
+    ok = [s for s in steps if s.converged]
+    its = sum(s.iterations for s in steps)
+    if comm.rank == 0:
+        print(f"{case}: {problem.dofs()} DOFs on {comm.size} rank(s)")
+        print(f"  load steps {len(ok)} accepted, {len(steps) - len(ok)} failed; Newton iterations {its} "
+              f"(accepted: {', '.join(str(s.iterations) for s in ok)}; max {max(s.iterations for s in ok)})")
+        print(f"  Jacobian assemblies {counts.jacobians}, residual assemblies {counts.residuals}, "
+              f"linear solves {counts.linear_solves} (KSP iterations {counts.linear_iterations})")
+        print(f"  mesh {mesh_seconds[0]:.2f} s, forms and set-up {setup - mesh_seconds[0]:.2f} s, "
+              f"solve {solve:.2f} s; peak memory (sum over ranks) {mem:.0f} MiB")
+    if fields:
+        u = problem.u.x.array
+        if os.path.exists(fields):
+            ref = np.load(fields)
+            diff = comm.allreduce(np.max(np.abs(u - ref), initial=0.0), op=MPI.MAX)
+            scale = comm.allreduce(np.max(np.abs(ref), initial=0.0), op=MPI.MAX)
+            if comm.rank == 0:
+                print(f"  max |u - u_ref| / max |u_ref| = {diff / scale:.2e} ({fields})")
+        elif comm.size == 1:
+            np.save(fields, u)
+    problem.solver.destroy()
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("cases", nargs="+", choices=("sphere", "spheroid"))
+    p.add_argument("--fields", default=None, help="prefix of .npy files of the final displacement")
+    args = p.parse_args(take_petsc_options(sys.argv[1:]))
+    for case in args.cases:
+        run(case, args.fields and f"{args.fields}-{case}.npy")
+
+
+if __name__ == "__main__":
+    main()
