@@ -55,8 +55,9 @@ class Counts:
         def counted_solve(solver):
             result = solve(solver)
             # SNES's own linear solves, then the check's one (it runs after SNES)
-            counts.linear_solves += solver.snes.getIterationNumber()
-            counts.linear_iterations += solver.snes.getLinearSolveIterations()
+            counts.linear_solves += result.iterations
+            counts.linear_iterations += solver.snes.getLinearSolveIterations() + (
+                result.iterations - solver.snes.getIterationNumber())  # solves SNES did not see: one each with LU
             if result.converged or result.reason.startswith("REFUSED"):
                 counts.linear_solves += 1
                 counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
@@ -66,7 +67,7 @@ class Counts:
             counted_residual, counted_jacobian, counted_solve)
 
 
-def run(case, fields=None):
+def run(case, fields=None, **stepping):
     comm = MPI.COMM_WORLD
     counts = Counts()
     counts.install()
@@ -86,7 +87,7 @@ def run(case, fields=None):
     setup = time.perf_counter() - t0
     fibrousx.problem.meshing.mesh = mesh
     t1 = time.perf_counter()
-    steps = problem.solve()
+    steps = problem.solve(**stepping)
     solve = time.perf_counter() - t1
     mem = comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, op=MPI.SUM)
     ok = [s for s in steps if s.converged]
@@ -116,9 +117,14 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("cases", nargs="+", choices=("sphere", "spheroid"))
     p.add_argument("--fields", default=None, help="prefix of .npy files of the final displacement")
+    p.add_argument("--initial-increment", type=float, default=None)
+    p.add_argument("--growth", type=float, default=None)
+    p.add_argument("--easy-iterations", type=int, default=None)
     args = p.parse_args(take_petsc_options(sys.argv[1:]))
+    stepping = {k: v for k, v in (("initial_increment", args.initial_increment), ("growth", args.growth),
+                                  ("easy_iterations", args.easy_iterations)) if v is not None}
     for case in args.cases:
-        run(case, args.fields and f"{args.fields}-{case}.npy")
+        run(case, args.fields and f"{args.fields}-{case}.npy", **stepping)
 
 
 if __name__ == "__main__":
