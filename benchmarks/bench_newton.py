@@ -119,10 +119,12 @@ def main():
     p.add_argument("--fields", default=None, help="prefix of .npy files of the final displacement")
     p.add_argument("--initial-increment", type=float, default=None)
     p.add_argument("--growth", type=float, default=None)
+    p.add_argument("--max-increment", type=float, default=None)
     p.add_argument("--easy-iterations", type=int, default=None)
     args = p.parse_args(take_petsc_options(sys.argv[1:]))
     stepping = {k: v for k, v in (("initial_increment", args.initial_increment), ("growth", args.growth),
-                                  ("easy_iterations", args.easy_iterations)) if v is not None}
+                                  ("easy_iterations", args.easy_iterations),
+                                  ("max_increment", args.max_increment)) if v is not None}
     for case in args.cases:
         run(case, args.fields and f"{args.fields}-{case}.npy", **stepping)
 
