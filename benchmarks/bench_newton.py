@@ -2,7 +2,8 @@
 residual assemblies, linear solves, wall time to the full load.
 
     stack/run python3 benchmarks/bench_newton.py sphere spheroid
-    stack/run python3 benchmarks/bench_newton.py spheroid -fibrousx_snes_linesearch_type bt
+    stack/run python3 benchmarks/bench_newton.py spheroid -fibrousx_snes_linesearch_type basic
+    stack/run python3 benchmarks/bench_newton.py octant --h 0.2     # 3D (CG + GAMG)
 
 Cases, material and meshes as in ``benchmarks/bench_cells.py`` (λc = 1.04,
 χ = 50, m = 30, default λt, L/R = 20, 55 % volume contraction, h = R/20 at
@@ -67,7 +68,7 @@ class Counts:
             counted_residual, counted_jacobian, counted_solve)
 
 
-def run(case, fields=None, **stepping):
+def run(case, fields=None, h=None, **stepping):
     comm = MPI.COMM_WORLD
     counts = Counts()
     counts.install()
@@ -83,7 +84,7 @@ def run(case, fields=None, **stepping):
     fibrousx.problem.meshing.mesh = timed_mesh
     contraction = Contraction.from_volume(0.55, 1.0 if case == "spheroid" else 0.0)
     t0 = time.perf_counter()
-    problem = CellProblem(geometry(case), MATERIAL, contraction)
+    problem = CellProblem(geometry(case, h), MATERIAL, contraction)
     setup = time.perf_counter() - t0
     fibrousx.problem.meshing.mesh = mesh
     t1 = time.perf_counter()
@@ -115,7 +116,8 @@ def run(case, fields=None, **stepping):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("cases", nargs="+", choices=("sphere", "spheroid"))
+    p.add_argument("cases", nargs="+", choices=("sphere", "spheroid", "octant"))
+    p.add_argument("--h", type=float, default=None, help="mesh size at the cell (as in bench_cells.py)")
     p.add_argument("--fields", default=None, help="prefix of .npy files of the final displacement")
     p.add_argument("--initial-increment", type=float, default=None)
     p.add_argument("--growth", type=float, default=None)
@@ -126,7 +128,7 @@ def main():
                                   ("easy_iterations", args.easy_iterations),
                                   ("max_increment", args.max_increment)) if v is not None}
     for case in args.cases:
-        run(case, args.fields and f"{args.fields}-{case}.npy", **stepping)
+        run(case, args.fields and f"{args.fields}-{case}.npy", args.h, **stepping)
 
 
 if __name__ == "__main__":
