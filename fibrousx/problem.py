@@ -69,7 +69,7 @@ class CellProblem:
         self.energy = energy
         self._loaded = []  # (Function, its values at full load)
         self.bcs = self._dirichlet()
-        self.solver = NewtonSolver(residual, jacobian, self.u, self.bcs, potential=True,
+        self.solver = NewtonSolver(residual, jacobian, self.u, self.bcs,
                                    linear=getattr(material, "linear", False), options=petsc_options)
 
     @property

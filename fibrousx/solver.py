@@ -6,19 +6,6 @@ conditions, nothing about cells.  PETSc options pass through under a prefix
 chooses the linear solver; defaults are LU (MUMPS) in 2D and CG + GAMG with
 the rigid-body near-nullspace in 3D.
 
-Newton takes full steps, unless the residual is the gradient of an energy
-(``potential=True``, as for a cell): then PETSc's critical-point line search
-(``cp``, two secant steps on R(u + λδ)·δ = 0, the stationary point of the
-energy along the Newton direction δ) tames the overshoot where stiffening
-fibres switch on.  On the cells of ``benchmarks/bench_newton.py`` it takes
-27 instead of 30 (sphere) and 36 instead of 40 (spheroid) Newton iterations,
-and as many fewer Jacobians and factorisations, at 2.3 times the residual
-assemblies: in 2D, where a factorisation is cheap, the wall time is the
-same within the machine's noise.  PETSc's backtracking on the energy
-(``bt`` with the energy as objective) fails: the first iteration of a step
-moves the Dirichlet data and raises the energy, and damping only its free
-part inverts elements at the cell.
-
 Converged means converged: whatever SNES reports (its tests are absolute or
 relative to the first residual of a step, and an option can loosen them),
 a solve counts as converged only if (:meth:`NewtonSolver.check`) the
@@ -85,14 +72,10 @@ def _is_number(text):
     return True
 
 
-def default_options(gdim: int, linear: bool, potential: bool = False) -> dict:
-    """PETSc options of a solver; ``potential``: R is the gradient of an energy."""
+def default_options(gdim: int, linear: bool) -> dict:
     opts = {
         "snes_type": "ksponly" if linear else "newtonls",
-        # full steps (a diverged step is cut back), or with an energy two secant
-        # steps towards its critical point along the Newton direction (module docstring)
-        **({"snes_linesearch_type": "cp", "snes_linesearch_max_it": 2} if potential else
-           {"snes_linesearch_type": "basic"}),
+        "snes_linesearch_type": "basic",  # full steps; a diverged step is cut back
         "snes_rtol": 1e-10,
         "snes_atol": 1e-10,
         "snes_stol": 1e-10,  # round-off floors the residual on large domains
@@ -155,7 +138,7 @@ def _reason_name(reason: int) -> str:
 class NewtonSolver:
     """SNES on R(u) = 0 with Jacobian J and Dirichlet conditions ``bcs``."""
 
-    def __init__(self, residual, jacobian, u, bcs, *, potential=False, linear=False, prefix="fibrousx_", options=None,
+    def __init__(self, residual, jacobian, u, bcs, *, linear=False, prefix="fibrousx_", options=None,
                  residual_tolerance=RESIDUAL_TOLERANCE, update_tolerance=UPDATE_TOLERANCE):
         self.u, self.bcs = u, bcs
         self.residual_tolerance, self.update_tolerance = residual_tolerance, update_tolerance
@@ -180,7 +163,7 @@ class NewtonSolver:
         db = PETSc.Options()
         user = {k[len(prefix):]: v for k, v in db.getAll().items()
                 if k.startswith(prefix) and not k[len(prefix):][:1].isdigit()}
-        defaults = default_options(gdim, linear, potential)
+        defaults = default_options(gdim, linear)
         self._options = {**defaults, **(options or {}), **user}
         for k, v in self._options.items():
             db[self.prefix + k] = v
