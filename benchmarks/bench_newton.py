@@ -2,17 +2,19 @@
 residual assemblies, linear solves, wall time to the full load.
 
     stack/run python3 benchmarks/bench_newton.py sphere spheroid
-    stack/run python3 benchmarks/bench_newton.py spheroid -fibrousx_snes_linesearch_type basic
-    stack/run python3 benchmarks/bench_newton.py octant --h 0.2     # 3D (CG + GAMG)
+    stack/run python3 benchmarks/bench_newton.py spheroid -fibrousx_snes_linesearch_type cp \
+        -fibrousx_snes_linesearch_max_it 2                          # a line search instead of full steps
+    stack/run python3 benchmarks/bench_newton.py sphere --initial-increment 0.5
+    stack/run python3 benchmarks/bench_newton.py octant --h 0.2     # 3D (CG + GAMG), 43 218 DOFs
 
 Cases, material and meshes as in ``benchmarks/bench_cells.py`` (λc = 1.04,
 χ = 50, m = 30, default λt, L/R = 20, 55 % volume contraction, h = R/20 at
-the cell, P2).  Every count includes the failed attempts and the check's
+the cell, P2; the octant h = R/10 unless ``--h``).  Every count includes the failed attempts and the check's
 extra linear solve (:meth:`fibrousx.solver.NewtonSolver.check`); with LU
 each linear solve after a new Jacobian is one factorisation.  Times: mesh
 (gmsh and DOLFINx), forms (JIT and set-up) and the solve, separately;
-``--fields FILE`` saves the final displacement (``.npy``) and, if FILE
-exists already, prints the relative difference to it instead.
+``--fields PREFIX`` saves the final displacement (``PREFIX-case.npy``) and,
+if that file exists already, prints the relative difference to it instead.
 PETSc options pass through (``-fibrousx_snes_type newtontr`` etc.).
 """
 
