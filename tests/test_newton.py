@@ -1,0 +1,29 @@
+"""The cost of Newton's method on a cell, as a bound: a coarse version of the
+spheroid of ``benchmarks/bench_newton.py`` (the case whose first step is the
+most expensive), with the default full Newton steps and secant predictor."""
+
+from fibrousx.geometry import AxisymmetricCell
+from fibrousx.loading import Contraction
+from fibrousx.materials import FibrousWang
+from fibrousx.problem import CellProblem
+
+MATERIAL = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.04, m=30.0)
+
+
+def test_newton_iterations_to_the_full_load_stay_bounded():
+    """α = 2/3, β = 1 spheroid, h = R/5 at the cell, 55 % volume contraction:
+    4 load steps, no cut-back, measured 38 Newton iterations (16, 8, 7, 7).
+    PETSc's critical-point line search took 33 (13, 7, 6, 7) but lost the
+    quadratic tail (tests/test_cells.py), its backtracking on the energy
+    diverged; a default that needs more iterations, or a predictor that
+    starts further from the solution, fails here."""
+    geometry = AxisymmetricCell.spheroid(alpha=2 / 3, L=20.0, order=2, h_cell=0.2, growth=0.2)
+    p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0))
+    steps = p.solve()
+    its = [s.iterations for s in steps]
+    print(f"Newton iterations {sum(its)} {its}")
+    assert all(s.converged for s in steps)
+    assert sum(its) <= 40  # measured 38
+    # steps from the secant predictor: measured ≤ 8; the first, from the
+    # undeformed state where the fibres switch on: 16
+    assert max(its[1:]) <= 9 and its[0] <= 18
