@@ -25,7 +25,11 @@ def test_same_mesh_same_fields(name):
 
     problem = checkpoint.solve(checkpoint.case_dicts()[name])
     want = RECORDED[name]
-    assert checkpoint.mesh_hash(problem.mesh.mesh) == want["mesh_hash"]
+    if checkpoint.mesh_hash(problem.mesh.mesh) != want["mesh_hash"]:
+        problem.solver.destroy()
+        if checkpoint.gmsh_version() != want["gmsh"]:  # sid's gmsh 4.15.2 meshes the full box differently
+            pytest.skip(f"recorded with gmsh {want['gmsh']}, this is {checkpoint.gmsh_version()}: another mesh")
+        pytest.fail(f"{name}: the same gmsh ({want['gmsh']}) made another mesh: the geometry changed")
     u = measures.point_values(problem.u, np.array(want["points"]))
     problem.solver.destroy()
     # measured: 0.0 (a re-solve on the same mesh is bitwise equal); tolerance 1e-8 of the largest

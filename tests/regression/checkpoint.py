@@ -62,6 +62,13 @@ def case_dicts() -> dict:
     return {name: {**d, "name": name} for name, d in cases.items()}
 
 
+def gmsh_version() -> str:
+    """The gmsh that made the meshes (another gmsh may mesh differently)."""
+    import gmsh
+
+    return gmsh.__version__
+
+
 def mesh_hash(mesh) -> str:
     """SHA-256 (16 hex digits) of the mesh's cells as sets of node coordinates
     (rounded to 1e-9), sorted within each cell and then over the cells (serial)."""
@@ -106,7 +113,8 @@ def record(d) -> dict:
     problem = solve(d)
     points = sample_points(problem)
     u = measures.point_values(problem.u, points)
-    entry = {"mesh_hash": mesh_hash(problem.mesh.mesh), "points": points.tolist(), "u": u.tolist()}
+    entry = {"mesh_hash": mesh_hash(problem.mesh.mesh), "gmsh": gmsh_version(), "points": points.tolist(),
+             "u": u.tolist()}
     problem.solver.destroy()
     return entry
 
