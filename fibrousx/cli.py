@@ -21,7 +21,7 @@ import time
 import traceback
 from pathlib import Path
 
-from fibrousx import validation
+from fibrousx import errors, validation
 from fibrousx.errors import EXIT_FAILED, EXIT_INTERNAL, EXIT_USER, UserError
 
 log = logging.getLogger(__name__)
@@ -445,11 +445,6 @@ def _traceback_file(exc) -> Path:
     return Path("(nowhere: no writable cache folder)")
 
 
-def _terminate(signum, frame):
-    """SIGTERM ends the command as Ctrl-C does: runs clean up, earlier results stay."""
-    raise SystemExit(128 + signum)
-
-
 def main(argv=None):
     from mpi4py import MPI
 
@@ -463,8 +458,8 @@ def main(argv=None):
     terminal.setFormatter(_Brief())
     logging.getLogger("fibrousx").addHandler(terminal)
     logging.getLogger("fibrousx").setLevel(logging.INFO)
-    signal.signal(signal.SIGTERM, _terminate)
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C as KeyboardInterrupt, whatever MPI installed
+    for signum in (signal.SIGINT, signal.SIGTERM):  # runs clean up, earlier results stay
+        signal.signal(signum, errors.on_signal)
     try:
         return args.func(args) or 0
     except UserError as exc:  # raised alike on every rank (input is read by all, run/sweep agree on the rest)
@@ -475,7 +470,7 @@ def main(argv=None):
         return EXIT_FAILED
     except KeyboardInterrupt:
         _say("fibrousx: interrupted")
-        return 128 + signal.SIGINT
+        return 128 + (errors.interrupted() or signal.SIGINT)
     except Exception as exc:  # a bug
         path = _traceback_file(exc)
         agreed = MPI.COMM_WORLD.size == 1 or getattr(exc, "agreed", False)

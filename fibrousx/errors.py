@@ -18,3 +18,20 @@ EXIT_INTERNAL = 3
 class UserError(ValueError):
     """Bad input or an impossible request; its message is one sentence that
     names the offending key, file or value."""
+
+
+_received: list[int] = []
+
+
+def on_signal(signum, frame):
+    """Ctrl-C (SIGINT) and SIGTERM end a command the same way: a
+    KeyboardInterrupt, remembered, because PETSc turns an exception raised in
+    one of its callbacks (a residual assembly interrupted mid-solve) into its
+    own error code."""
+    _received.append(signum)
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def interrupted() -> int | None:
+    """The signal that interrupted this process, if any."""
+    return _received[-1] if _received else None

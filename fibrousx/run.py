@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from fibrousx import measures
+from fibrousx import errors, measures
 from fibrousx.errors import UserError
 from fibrousx.problem import CellProblem
 from fibrousx.results import UnreadableResults, read_status, write_json
@@ -267,6 +267,11 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
 
         agree(comm, store, root_only=True)
 
+    def abandon():
+        log.warning("[%s] interrupted; %s is left as it was", case.name, out)
+        if comm.rank == 0:
+            shutil.rmtree(work, ignore_errors=True)
+
     with log_file(work / "run.log", comm):
         try:
             log.log(progress, "[%s] meshing and setting up", case.name)
@@ -298,6 +303,9 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
             results.update(status="failed", error=str(exc))
             log.error("[%s] FAILED: %s", case.name, exc)
         except Exception as exc:
+            if errors.interrupted():  # PETSc reports an interrupted callback as its own error
+                abandon()
+                raise KeyboardInterrupt from exc
             log.exception("[%s] FAILED: %s: %s", case.name, type(exc).__name__, exc)
             if comm.size > 1 and not getattr(exc, "agreed", False):  # the other ranks may be in a collective
                 exc.log_file = work / "run.log"
@@ -306,10 +314,8 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
             exc.log_file = out / "run.log"
             finish()
             raise
-        except BaseException:  # Ctrl-C, SIGTERM (SystemExit): nothing replaces the earlier results
-            log.warning("[%s] interrupted; %s is left as it was", case.name, out)
-            if comm.rank == 0:
-                shutil.rmtree(work, ignore_errors=True)
+        except BaseException:  # Ctrl-C, SIGTERM: nothing replaces the earlier results
+            abandon()
             raise
         finish()
     return results

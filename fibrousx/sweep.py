@@ -347,7 +347,11 @@ def _run_in_processes(todo, out, workers, fields, n_cases, t0):
                 for stale in out.glob(f".{glob.escape(name)}.running-*"):  # a worker killed mid-run
                     shutil.rmtree(stale, ignore_errors=True)
                 res = _status(out / name)
-                if not res or res.get("case_hash") != Case.from_dict(d).hash():  # died before writing its results
+                fresh = res and res.get("case_hash") == Case.from_dict(d).hash()
+                if proc.returncode in (130, 143, -signal.SIGINT, -signal.SIGTERM) and not fresh:
+                    log.warning("%s: interrupted; it runs again when the sweep resumes", name)
+                    continue
+                if not fresh:  # died before writing its results
                     res = {"status": "failed", "case": {"name": name},
                            "error": f"process exited with code {proc.returncode} (output in {staging / name}.log)"}
                     record(out / name, res)

@@ -177,6 +177,35 @@ def test_converged_rerun_replaces_the_old_folder(tmp_path):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_interrupt_inside_a_petsc_callback_is_an_interrupt(tmp_path, sig):
+    """A signal that arrives while SNES assembles a residual (PETSc turns the
+    callback's exception into its own error code) ends the run as an
+    interrupt: exit 128 + signal, no results installed, no working folder
+    left (before: exit 3, "internal error (a bug), Error: error code -1", and a
+    failed results.json in --out)."""
+    out = tmp_path / "out"
+    case = write_case(tmp_path / "ok.toml", case_dict("c"))
+    code = textwrap.dedent(f"""
+        import os, sys
+        import fibrousx.solver
+        calls = []
+        residual = fibrousx.solver.NewtonSolver._residual
+        def interrupted(self, *args):
+            calls.append(1)
+            if len(calls) == 3:
+                os.kill(os.getpid(), {int(sig)})
+            return residual(self, *args)
+        fibrousx.solver.NewtonSolver._residual = interrupted
+        from fibrousx.cli import main
+        sys.exit(main(["run", {str(case)!r}, "--out", {str(out)!r}, "--no-fields"]))
+    """)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 128 + sig, p.stderr
+    assert "interrupted" in p.stderr and "internal error" not in p.stderr, p.stderr
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["ok.toml"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_interrupted_rerun_keeps_the_earlier_results(tmp_path, sig):
     """SIGTERM or Ctrl-C during a rerun: the earlier results stay byte for
     byte, and no working folder is left behind."""
