@@ -114,19 +114,20 @@ def case_folder(root, name) -> Path:
     return root / name
 
 
-def is_run_folder(path: Path) -> bool:
-    """Whether ``path`` holds a run's output (or nothing), so that a run may
-    replace it."""
-    return not any(path.iterdir()) or (path / "results.json").exists() or (path / "run.log").exists()
+#: what a run writes into its folder (and so may replace)
+RUN_FILES = ("results.json", "run.log", "displacement.bp", "cells.bp")
 
 
 def prepare(out: Path) -> Path:
-    """Check the output folder ``out`` and create the working folder beside it."""
+    """Check the output folder ``out`` (new, empty, or holding only an earlier
+    run's files) and create the working folder beside it."""
     if out.exists() and not out.is_dir():
         raise UserError(f"output folder {out} is a file")
-    if out.is_dir() and not is_run_folder(out):
-        raise UserError(f"output folder {out} holds files that are not a fibrousx run; "
-                        "give a new or empty folder, or an earlier run's")
+    foreign = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES) if out.is_dir() else []
+    if foreign:
+        raise UserError(f"output folder {out} holds files that are not a fibrousx run's "
+                        f"({', '.join(foreign[:3])}{', …' if len(foreign) > 3 else ''}); a run replaces its "
+                        "folder whole: move them, or give a new or empty folder, or an earlier run's")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         return Path(tempfile.mkdtemp(prefix=f".{out.name}.running-", dir=out.parent))

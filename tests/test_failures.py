@@ -167,11 +167,11 @@ def test_failed_rerun_moves_converged_results_aside(tmp_path):
 
 def test_converged_rerun_replaces_the_old_folder(tmp_path):
     out = tmp_path / "out"
-    assert cli("run", write_case(tmp_path / "ok.toml", case_dict("c")), "--out", out, "--no-fields").returncode == 0
-    (out / "stale.txt").write_text("from the first run")
+    assert cli("run", write_case(tmp_path / "ok.toml", case_dict("c")), "--out", out).returncode == 0
+    assert (out / "displacement.bp").is_dir()  # fields of the first run
     log_first = (out / "run.log").read_text()
     assert cli("run", tmp_path / "ok.toml", "--out", out, "--no-fields").returncode == 0
-    assert not (out / "stale.txt").exists() and (out / "run.log").read_text().count("meshing") == 1
+    assert not (out / "displacement.bp").exists() and (out / "run.log").read_text().count("meshing") == 1
     assert (out / "run.log").read_text() != log_first
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.toml", "out"]
 
@@ -252,6 +252,12 @@ def test_output_folder_that_is_a_file_or_foreign(tmp_path):
     p = cli("run", case, "--out", tmp_path / "mine")
     assert p.returncode == 2 and "not a fibrousx run" in one_sentence(p, "fibrousx: error: ")
     assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
+    # a user's file in an earlier run's folder: refused too (before: deleted by the rerun, exit 0)
+    assert cli("run", case, "--out", tmp_path / "run", "--no-fields").returncode == 0
+    (tmp_path / "run" / "notes.txt").write_text("mine")
+    p = cli("run", case, "--out", tmp_path / "run", "--no-fields")
+    assert p.returncode == 2 and "notes.txt" in one_sentence(p, "fibrousx: error: ")
+    assert (tmp_path / "run" / "notes.txt").read_text() == "mine"
 
 
 def write_study(path, study):
