@@ -278,6 +278,7 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
             log.log(progress, "[%s] meshing and setting up", case.name)
             problem = CellProblem(case.geometry, case.material, case.contraction, degree=case.degree,
                                   boundaries=case.boundaries, comm=comm, petsc_options=case.petsc_options)
+            results["petsc_options_from_command_line"] = problem.solver.options_from_command_line
             results["mesh"] = problem.mesh.statistics()
             results["dofs"] = problem.dofs()
             log.log(progress, "[%s] %d dofs, %d cells, %d rank(s)", case.name, results["dofs"],
@@ -303,6 +304,10 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
         except ConvergenceError as exc:  # the same on every rank: SNES reasons are collective
             results.update(status="failed", error=str(exc))
             log.error("[%s] FAILED: %s", case.name, exc)
+        except UserError:  # found on every rank alike (solver options): nothing to install
+            if comm.rank == 0:
+                shutil.rmtree(work, ignore_errors=True)
+            raise
         except Exception as exc:
             if errors.interrupted():  # PETSc reports an interrupted callback as its own error
                 abandon()

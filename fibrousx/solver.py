@@ -31,6 +31,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from fibrousx import compat
+from fibrousx.errors import UserError
 
 _counter = itertools.count()
 
@@ -42,6 +43,11 @@ RESIDUAL_TOLERANCE = 1e-8
 UPDATE_TOLERANCE = 1e-8
 
 _SNES_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
+
+
+class SolverOptionsError(UserError):
+    """PETSc options ([solver.petsc] or -fibrousx_… on the command line) that
+    PETSc refuses."""
 
 
 class ConvergenceError(RuntimeError):
@@ -178,8 +184,15 @@ class NewtonSolver:
         self.snes.setOptionsPrefix(self.prefix)
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
-        self.snes.setFromOptions()
-        self.snes.getKSP().setFromOptions()
+        self.options_from_command_line = user
+        try:  # an unknown solver type or a malformed value: PETSc refuses it here, on every rank alike
+            self.snes.setFromOptions()
+            self.snes.getKSP().setFromOptions()
+        except PETSc.Error as exc:
+            self.destroy()
+            given = {**(options or {}), **user}
+            raise SolverOptionsError(f"PETSc refused the solver options {given or self._options}: "
+                                     f"{' '.join(str(exc).split())[:300]}") from None
         self._norms = []
         self.snes.setMonitor(lambda snes, it, norm: self._norms.append(float(norm)))
 

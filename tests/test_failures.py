@@ -242,6 +242,31 @@ def test_case_name_is_no_path(tmp_path, name):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["case.toml"]
 
 
+def test_solver_options_petsc_refuses_are_bad_input(tmp_path):
+    """An unknown KSP type in the case file or on the command line: exit 2 with
+    PETSc's reason, nothing written, no working folder left (before: exit 3,
+    "internal error (a bug)", and under mpirun an MPI_ABORT and a hidden
+    .out.running-* folder on every attempt)."""
+    bad = case_dict("c")
+    bad["solver"]["petsc"] = {"ksp_type": "nosuchksp"}
+    case = write_case(tmp_path / "bad.toml", bad)
+    p = cli("run", case, "--out", tmp_path / "out")
+    assert p.returncode == 2 and "nosuchksp" in one_sentence(p, "fibrousx: error: PETSc refused")
+    ok = write_case(tmp_path / "ok.toml", case_dict("c"))
+    p = cli("run", ok, "--out", tmp_path / "out", "-fibrousx_ksp_type", "nosuch")
+    assert p.returncode == 2 and "nosuch" in one_sentence(p, "fibrousx: error: PETSc refused")
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["bad.toml", "ok.toml"]
+
+
+def test_solver_options_petsc_refuses_under_mpirun(tmp_path):
+    bad = case_dict("c")
+    bad["solver"]["petsc"] = {"ksp_type": "nosuchksp"}
+    case = write_case(tmp_path / "bad.toml", bad)
+    p = mpirun("-m", "fibrousx.cli", "run", case, "--out", tmp_path / "out")
+    assert p.returncode == 2 and "nosuchksp" in p.stderr and "MPI_ABORT" not in p.stderr + p.stdout, p.stderr
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["bad.toml"]
+
+
 def test_output_folder_that_is_a_file_or_foreign(tmp_path):
     case = write_case(tmp_path / "ok.toml", case_dict("c"))
     (tmp_path / "file").write_text("x")
