@@ -171,6 +171,9 @@ def fit(datasets, free=DEFAULT_FREE, fixed=None, initial=None, max_nfev=None) ->
 
     datasets = list(datasets)
     free, fixed, initial = tuple(free), dict(fixed or {}), dict(initial or {})
+    if not free:
+        raise DataError(f"nothing to fit: every parameter is fixed ({', '.join(sorted(fixed))}); "
+                        "leave one out of --fix or name it with --free")
     _check_parameters(free, fixed, initial)
     start = {"lambda_c": 1.05, "chi": 1.0, "m": 1.0, "E_b": 1.0, "nu": 0.3, **fixed, **initial}
     n_points = sum(len(d.strain) for d in datasets)

@@ -94,7 +94,10 @@ def _is_kind(value, kind) -> bool:
         return False
     if kind is int:
         return isinstance(value, numbers.Integral)
-    return math.isfinite(value)
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer beyond any float
+        return False
 
 
 def show(value) -> str:
@@ -127,7 +130,10 @@ def validate(obj, error=UserError, names=None, owner=None):
     owner = owner or f"{type(obj).__name__}:"
     for f in dataclasses.fields(obj):
         if "check" in f.metadata and (names is None or f.name in names):
-            f.metadata["check"](owner, f.name, getattr(obj, f.name), error)
+            rule, value = f.metadata["check"], getattr(obj, f.name)
+            rule(owner, f.name, value, error)
+            if rule.kind is float and isinstance(value, numbers.Integral) and not isinstance(value, bool):
+                object.__setattr__(obj, f.name, float(value))  # an integer given for a real: numpy needs a float
 
 
 def table(where: str, value, error=UserError) -> dict:

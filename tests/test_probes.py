@@ -418,6 +418,8 @@ CLI_PROBES = [
     ("fit --initial not free", [*FIT, "--initial", "n=3"], ("n",)),
     ("fit --initial nan", [*FIT, "--initial", "chi=nan"], ("chi",)),
     ("fit --fix unknown", [*FIT, "--fix", "foo=1"], ("foo",)),
+    ("fit with nothing free", [*FIT, "--fix", "chi=50", "--fix", "lambda_c=1.02", "--fix", "m=30"],
+     ("nothing to fit",)),
     ("fit --fix nan", ["fit", "--uniaxial", "{tmp}/data.csv", "--fix", "E_b=nan", "--fix", "nu=0.3"], ("E_b",)),
     ("fit --fix nu=0.5", ["fit", "--uniaxial", "{tmp}/data.csv", "--fix", "E_b=2", "--fix", "nu=0.5"], ("nu",)),
     ("fit --fix E_b=-1", ["fit", "--uniaxial", "{tmp}/data.csv", "--fix", "E_b=-1", "--fix", "nu=0.3"], ("E_b",)),

@@ -180,3 +180,13 @@ except CaseError as exc:
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == "[measures] lambda_c = 0.5: must be a finite number ≥ 1"
+
+
+def test_an_integer_for_a_real_becomes_a_float_and_a_huge_one_is_refused():
+    """(before: L = 10**20 passed and crashed numpy with dtype object; 10**400
+    raised OverflowError)"""
+    from fibrousx.geometry import AxisymmetricCell
+
+    assert type(AxisymmetricCell(a=1, b=1, L=10).L) is float
+    with pytest.raises(UserError, match="L = 1000.*must be a finite number"):
+        AxisymmetricCell(a=1.0, b=1.0, L=10**400)
