@@ -164,9 +164,10 @@ def test_networks_align_stiffen_and_fit(quick_reproduction):
     assert t.after.order_parameter > t.before.order_parameter + 0.1
     assert t.dissipated_to_stored_energy < 0.01
     mean = res.concentration
-    assert mean["5"].initial_modulus_kPa > 3 * mean["2"].initial_modulus_kPa
-    assert mean["5"].stretching_dominated_strain < mean["2"].stretching_dominated_strain
-    assert res.fig1d.success and 1.0 < res.fig1d.fitted["lambda_c"] < 1.3
+    assert mean["5"].initial_modulus_kPa.mean > 3 * mean["2"].initial_modulus_kPa.mean
+    assert mean["5"].stretching_dominated_strain.mean < mean["2"].stretching_dominated_strain.mean
+    assert res.fig1d.success and 1.0 < res.fig1d.parameters["lambda_c"].mean < 1.3
+    assert res.fig1d.parameters["lambda_c"].error > 0  # a statistical error bar over the seeds
     for name in ("fig1a.png", "fig1b.png", "fig1d_network.png", "concentration.png"):
         assert (quick_reproduction / "networks" / name).stat().st_size > 10_000
 

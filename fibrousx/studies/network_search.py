@@ -19,16 +19,18 @@ is proportional to E), and the initial modulus G0, which E scales: each grid
 point reports the E* that would match the paper's G0.  The distance is the
 sum of |ln(network / paper)| over the four E-free quantities.
 
-The grid (:data:`GRID`, 3 × 3 points, 3 mg/ml, the quick networks of
-:mod:`fibrousx.studies.networks`: 150 µm window, seeds 1 and 2, curves
-seed-averaged) spans ℓ_f = 50, 100, 150 µm and the layer thickness
+The grid (:data:`GRID`, 3 × 3 points, 3 mg/ml, the networks of
+``networks.toml`` [sizes.search]: 150 µm window, seeds 1 and 2, curves
+seed-averaged; each quantity's ± is the 95 % half-width of the mean of the
+seeds' own values, :mod:`fibrousx.network.ensemble`: with two seeds a
+coverage factor of 12.7) spans ℓ_f = 50, 100, 150 µm and the layer thickness
 t = 0.5, 1, 2 fibre spacings ρ_L^(−1/2) (``Concentration.layer``; mesh size
 29.8, 14.9, 7.5 µm).  The closest point is rerun at 2–5 mg/ml for G0, with
 E = 300 kPa and with its E*.  The regime is read from the share of the
 stored energy in stretching at 1 % shear (below one half:
 bending-dominated).
 
-Measured (quick networks, this machine; ``network_search.md``): three
+Measured (these networks, this machine; ``network_search.md``): three
 of the nine points do not percolate (ℓ_f = 50 µm at layers 0.5 and 1,
 100 µm at 0.5).  The paper's law has knee 0.105, stiffening ratio 5.9,
 σ_uni/σ_shear 3.2, E0/G0 2.95.  The closest network is ℓ_f = 150 µm,
@@ -53,6 +55,7 @@ Run ``python3 -m fibrousx.studies.network_search --out DIR``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import logging
 import math
@@ -64,7 +67,7 @@ import numpy as np
 
 from fibrousx import curves
 from fibrousx.materials import FibrousWang
-from fibrousx.network import graph
+from fibrousx.network import ensemble, graph
 from fibrousx.network import measures as nm
 from fibrousx.network.beam import BeamSection
 from fibrousx.network.sizing import Concentration, NetworkError
@@ -78,6 +81,8 @@ log = logging.getLogger(__name__)
 GRID = {"fibre_length": (50.0, 100.0, 150.0), "layer": (0.5, 1.0, 2.0)}
 #: Fibre modulus (kPa) of the runs; the E* matching the paper's G0 is derived.
 E_RUN = networks.FIBRE["E"]
+#: The networks of every grid point (``networks.toml`` [sizes.search]).
+SIZE = networks.SIZES["search"]
 KNEE_FACTOR = 2.0
 STRAIN = np.linspace(0.0, networks.MAX_STRAIN, 51)
 SHAPE = ("knee_strain_shear", "stiffening_ratio_shear", "uniaxial_over_shear_at_50", "E0_over_G0")
@@ -112,7 +117,9 @@ def _mean(results, key="stress"):
 
 def point(rho_c, fibre_length, layer, size, modes=("uniaxial", "shear")) -> dict:
     """Seed-averaged curves of one grid point: {mode: stress on STRAIN}, the
-    stretching share at 1 % shear, the network's mesh size and seconds."""
+    stretching share at 1 % shear, the network's mesh size and seconds, and
+    (both modes) ``seeds``: :func:`shape` of each seed's curves, their
+    :class:`~fibrousx.network.ensemble.Statistic` as a dict (the scatter)."""
     conc = Concentration(rho_c=rho_c, layer=layer)
     section = BeamSection(E=E_RUN, r=conc.r, nu=networks.FIBRE["nu"])
     tic = time.perf_counter()
@@ -120,19 +127,22 @@ def point(rho_c, fibre_length, layer, size, modes=("uniaxial", "shear")) -> dict
     for seed in size["seeds"]:
         net = graph.random_network(size["window"], fibre_length, concentration=conc, seed=seed)
         for m in modes:
-            runs[m].append(networks.run_test(net, section, conc, m, size, log=None)[1])
+            runs[m].append(networks.run_test(net, section, conc, m, size["per_mesh_size"], log=None)[1])
     out = {m: _mean(r) for m, r in runs.items()}
     if "shear" in runs:
         frac = [np.interp(0.01, r["strain"][1:], r["stretching_fraction"][1:]) for r in runs["shear"]]
         out["stretching_share_at_1_percent"] = float(np.mean(frac))
+    if set(modes) == {"uniaxial", "shear"}:
+        each = [shape(STRAIN, *(np.interp(STRAIN, r["strain"], r["stress"]) for r in pair))
+                for pair in zip(runs["uniaxial"], runs["shear"])]
+        out["seeds"] = {k: dataclasses.asdict(ensemble.Statistic.of([e[k] for e in each])) for k in (*SHAPE, "G0_kPa")}
     out.update(mesh_size_um=conc.mesh_size, thickness_um=conc.thickness, seconds=time.perf_counter() - tic)
     return out
 
 
-def run(out, quick=True) -> dict:
+def run(out, size=SIZE) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    size = networks.SIZES["quick" if quick else "full"]
     paper = paper_law()
     rows = []
     for fibre_length, layer in itertools.product(GRID["fibre_length"], GRID["layer"]):
@@ -145,7 +155,7 @@ def run(out, quick=True) -> dict:
             log.info("ℓ_f %g, layer %g: failed: %s", fibre_length, layer, exc)
             continue
         q = shape(STRAIN, p["uniaxial"], p["shear"])
-        row.update(status="done", **q, distance=distance(q, paper),
+        row.update(status="done", **q, distance=distance(q, paper), seeds=p["seeds"],
                    E_star_kPa=E_RUN * paper["G0_kPa"] / q["G0_kPa"],
                    regime="stretching" if p["stretching_share_at_1_percent"] >= 0.5 else "bending",
                    **{k: p[k] for k in ("stretching_share_at_1_percent", "mesh_size_um", "thickness_um",
@@ -165,7 +175,7 @@ def run(out, quick=True) -> dict:
             concentration[f"{rho_c:g}"] = {"G0_Pa_at_E_run": 1e3 * G0,
                                            "G0_Pa_at_E_star": 1e3 * G0 * best["E_star_kPa"] / E_RUN,
                                            "seconds": p["seconds"]}
-    summary = {"study": "network_search", "quick": quick, "grid": {k: list(v) for k, v in GRID.items()},
+    summary = {"study": "network_search", "size": size, "grid": {k: list(v) for k, v in GRID.items()},
                "E_run_kPa": E_RUN, "knee_factor": KNEE_FACTOR, "paper_law": paper, "rows": rows,
                "closest": best, "concentration_of_closest": concentration,
                "seconds": float(sum(r.get("seconds", 0.0) for r in rows))}
@@ -187,10 +197,9 @@ def markdown(s) -> str:
             lines.append(f"| {r['fibre_length_um']:g} | {r['layer']:g} | | failed: {r['error']} | | | | | | |")
             continue
         mark = "**" if r == s["closest"] else ""
+        quantities = " | ".join(_with_error(r, k) for k in SHAPE)
         lines.append(f"| {mark}{r['fibre_length_um']:g}{mark} | {r['layer']:g} | {r['mesh_size_um']:.3g} | "
-                     f"{r['knee_strain_shear']:.3g} | {r['stiffening_ratio_shear']:.3g} | "
-                     f"{r['uniaxial_over_shear_at_50']:.3g} | {r['E0_over_G0']:.3g} | "
-                     f"{mark}{r['distance']:.3g}{mark} | "
+                     f"{quantities} | {mark}{r['distance']:.3g}{mark} | "
                      f"{r['regime']} ({r['stretching_share_at_1_percent']:.2f}) | {r['E_star_kPa']:.3g} |")
     if s["concentration_of_closest"]:
         lines += ["", f"| ρ_c (mg/ml) | G0 (Pa), E = {s['E_run_kPa']:g} kPa | G0 (Pa), E = E* |",
@@ -203,13 +212,19 @@ def markdown(s) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _with_error(row, key) -> str:
+    """A quantity of the seed-averaged curves, ± the 95 % half-width of the
+    seeds' mean (:mod:`fibrousx.network.ensemble`) where there is one."""
+    error = row["seeds"][key]["error"]
+    return f"{row[key]:.3g}" + ("" if error is None else f" ± {error:.2g}")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python3 -m fibrousx.studies.network_search", description=__doc__.split("\n")[0])
     p.add_argument("--out", required=True, help="output folder (network_search.md, .json)")
-    p.add_argument("--full", action="store_true", help="the full networks (300 µm, 5 seeds) instead of the quick ones")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    s = run(args.out, quick=not args.full)
+    s = run(args.out)
     print(markdown(s))
 
 
