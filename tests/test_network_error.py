@@ -54,3 +54,43 @@ def test_window_trend_beyond_the_scatter_is_not_representative():
     assert (shifted.mean, shifted.error, shifted.n) == (pytest.approx(10 + 5 * se), shifted.windows["300"].error, 4)
     single = Windows.of({150.0: [1.0, 2.0]})
     assert single.representative is None and single.mean == 1.5
+
+
+#: A larger seed set, measured once (seeds 101–130 at the same window,
+#: concentration and discretisation; seed 114's network does not percolate,
+#: 28–29 values): {measure: (mean, 95 % half-width)}, with the test's measures.
+LARGER_SET = {"aligned_fibre_angle_deg": (51.98, 2.91), "aligned_length_fraction": (0.330, 0.055),
+              "order_parameter": (0.336, 0.056), "stretching_dominated_strain": (0.136, 0.063),
+              "stress_at_max_strain_kPa": (0.00857, 0.0021)}
+
+
+def _measure(test, name):
+    return getattr(test.after, name) if hasattr(test.after, name) else getattr(test, name)
+
+
+def test_a_small_seed_set_brackets_a_larger_one():
+    """Four 120 µm windows of the 3 mg/ml gel (seeds 1–4), simple shear to
+    50 %: every measure scatters over the seeds (standard error > 0), and
+    each stated 95 % interval contains the mean of the larger set
+    (:data:`LARGER_SET`).  Measured (seeds 1–4): aligned fibres' angle
+    48.2 ± 8.6° (n = 3: seed 1 has no fibre above 1 %), length fraction
+    0.281 ± 0.305, order parameter 0.346 ± 0.117, stretching-dominated
+    strain 0.061 ± 0.155 (n = 3), stress at 50 % 0.0111 ± 0.0123 kPa;
+    distances to the larger set's means 3.8°, 0.049, 0.010, 0.075, 0.0025,
+    i.e. 0.44, 0.16, 0.09, 0.48, 0.20 of the half-widths.  The order
+    parameter and the length fraction also lie within the larger set's
+    own intervals (0.010 of 0.056, 0.049 of 0.055).  ~8 s niced, under load."""
+    from fibrousx.network.ensemble import Statistic
+    from fibrousx.studies import networks
+
+    tests = []
+    for seed in (1, 2, 3, 4):
+        net, section, conc = networks.build(3.0, 120.0, seed)
+        tests.append(networks.Test.of(networks.run_test(net, section, conc, "shear", 3, None)[1]))
+    for name, (mean, half_width) in LARGER_SET.items():
+        s = Statistic.of([_measure(t, name) for t in tests])
+        print(f"{name}: {s.mean:.3g} ± {s.error:.3g} (n = {s.n}); larger set {mean:.3g} ± {half_width:.2g}")
+        assert s.n >= 3 and s.standard_error > 0, name
+        assert abs(s.mean - mean) <= s.error, name
+        if name in ("order_parameter", "aligned_length_fraction"):
+            assert abs(s.mean - mean) <= half_width, name
