@@ -91,6 +91,7 @@ class Windows:
         small, large = stats[min(stats, key=float)], stats[max(stats, key=float)]
         trend = trend_error = representative = None
         if len(stats) > 1 and small.standard_error is not None and large.standard_error is not None:
+            assert small.mean is not None and large.mean is not None  # n ≥ 2: a mean and its error
             trend = large.mean - small.mean
             a, b = small.standard_error ** 2, large.standard_error ** 2
             if a + b > 0:  # Welch–Satterthwaite degrees of freedom

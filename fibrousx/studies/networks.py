@@ -325,7 +325,8 @@ def concentration_study(sizes: Sizes, tests: dict[tuple[float, str], Tests]) -> 
     for rho_c in CONCENTRATIONS:
         shear = tests[rho_c, "shear"]
         largest = list(shear[sizes.window].values())
-        gels[f"{rho_c:g}"] = Gel(rho_c, Concentration(rho_c=rho_c).mesh_size, *ensemble_curve(largest),
+        strain, stress, frac = ensemble_curve(largest)
+        gels[f"{rho_c:g}"] = Gel(rho_c, Concentration(rho_c=rho_c).mesh_size, strain, stress, frac,
                                  over_seeds(shear, lambda t: t.initial_modulus_kPa),
                                  over_seeds(shear, lambda t: t.knee_strain),
                                  over_seeds(shear, lambda t: t.stretching_dominated_strain),
@@ -440,7 +441,8 @@ def plot(result: Result, out) -> None:
         p = fit.paper
         plotting.side_by_side(out / "fig1d_network.png", [
             (f"paper: λc {p['lambda_c']:g}, χ {p['chi']:g}, m {p['m']:g}, E_b {p['E_b']:g} kPa", paper),
-            (f"ours: 3 mg/ml network (seed {seeds[0]}, {window:g} µm) and the law fitted to it", ours)], ylabel="nominal stress (kPa)")
+            (f"ours: 3 mg/ml network (seed {seeds[0]}, {window:g} µm) and the law fitted to it", ours)],
+            ylabel="nominal stress (kPa)")
     for g in result.concentration.values():
         for seed, t in zip(seeds, g.seeds):
             write_csv(out / f"shear_{g.rho_c:g}mgml_seed{seed}.csv", t.strain, t.stress,
