@@ -9,6 +9,15 @@
 The paper gives neither the fibre length nor the fibre modulus beyond "a few
 100 kPa" nor the window size; our choices are in ``networks.toml``, and
 every result file records them.
+
+Every measure is taken on each seed (an independent random network) of two
+window sizes (:class:`Sizes`; 3 seeds of 120 and 150 µm quick, 5 of 200 and
+300 µm full) and carries :class:`fibrousx.network.ensemble.Windows`: the
+claims' value is the mean over the largest window's seeds, the error bar its
+95 % half-width t₀.₉₇₅(n − 1)·s/√n, and the smaller window checks that the
+mean does not move with the window beyond the seeds' scatter
+(``representative``; ``statistics.md`` tabulates every measure).  Fig. 1d
+fits each seed of ``fit_windows`` (the largest window only, quick).
 """
 
 from __future__ import annotations
@@ -441,7 +450,7 @@ def plot(result: Result, out) -> None:
         p = fit.paper
         plotting.side_by_side(out / "fig1d_network.png", [
             (f"paper: λc {p['lambda_c']:g}, χ {p['chi']:g}, m {p['m']:g}, E_b {p['E_b']:g} kPa", paper),
-            (f"ours: 3 mg/ml network (seed {seeds[0]}, {window:g} µm) and the law fitted to it", ours)],
+            (f"ours: 3 mg/ml network (seed {seeds[0]}, {window:g} µm), its fit", ours)],
             ylabel="nominal stress (kPa)")
     for g in result.concentration.values():
         for seed, t in zip(seeds, g.seeds):
