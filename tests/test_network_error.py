@@ -94,3 +94,13 @@ def test_a_small_seed_set_brackets_a_larger_one():
         assert abs(s.mean - mean) <= s.error, name
         if name in ("order_parameter", "aligned_length_fraction"):
             assert abs(s.mean - mean) <= half_width, name
+
+
+def test_sizes_need_two_seeds_and_fit_windows_among_the_windows():
+    from fibrousx.case import CaseError
+    from fibrousx.studies.networks import SIZES, Sizes
+
+    assert Sizes.of(SIZES["quick"], "sizes.quick").window == max(SIZES["quick"]["windows"])
+    for change in ({"seeds": [1]}, {"fit_windows": [99.0]}):
+        with pytest.raises(CaseError, match=r"networks.toml \[sizes.quick\]: give at least two seeds"):
+            Sizes.of({**SIZES["quick"], **change}, "sizes.quick")
