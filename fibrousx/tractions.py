@@ -23,6 +23,12 @@ model).  A lumped mass is not used: the row sums of the P2 mass of a
 triangle vanish at its vertices.  Where the gel's stress is in the trace
 space, t = P N exactly.
 
+Symmetry.  A node of the interface that also lies on a symmetry plane or
+axis of the model holds, in the component normal to it, the reaction of
+the symmetry condition (the pull of the mirror image across the plane),
+not the cell's: by the symmetry that component of the cell's force
+vanishes there, and it is set to zero.
+
 Whole cell.  The points and forces of :class:`SurfaceForces` are those of
 the whole surface: a model that is a symmetric part of the cell (an octant;
 the half z ≥ 0 of an axisymmetric model) is unfolded across each imposed
@@ -114,7 +120,10 @@ def _project(problem, names, on, values):
     ds = ufl.Measure("ds", domain=domain, subdomain_data=problem.mesh.facet_tags)
     ds = ds(tuple(problem.mesh.tag(name) for name in names))
     t, v = ufl.TrialFunction(V), ufl.TestFunction(V)
-    mass = compat.form(ufl.inner(t, v) * volume_element(domain, problem.axisymmetric) * ds)
+    # the volume term (zero) puts every DOF's diagonal in the sparsity (the 1 set off the boundary)
+    nothing = dolfinx.fem.Constant(domain, PETSc.ScalarType(0.0))
+    mass = compat.form(ufl.inner(t, v) * volume_element(domain, problem.axisymmetric) * ds
+                       + nothing * ufl.inner(t, v) * ufl.dx(domain=domain, degree=1))
     blocks = V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts
     off = np.setdiff1d(np.arange(blocks, dtype=np.int32), on)
     elsewhere = dolfinx.fem.dirichletbc(np.zeros(domain.geometry.dim, dtype=PETSc.ScalarType), off, V)
@@ -178,6 +187,10 @@ def surface_forces(problem, tag=None) -> SurfaceForces:
     nodes = on[on < owned]
     nodal = b.array_r.reshape(-1, bs)[nodes].copy()  # problem units: reference modulus × R²
     b.destroy()
+    for other in geometry.boundaries:  # a symmetry condition's own reaction (module docstring)
+        if other.imposed and other.normal is not None and other.name not in names:
+            held = dolfinx.fem.locate_dofs_topological(V, domain.topology.dim - 1, problem.mesh.facets(other.name))
+            nodal[np.isin(nodes, held), other.normal] = 0.0
     values = np.zeros_like(problem.u.x.array)
     values.reshape(-1, bs)[nodes] = nodal
     reaction = dolfinx.fem.Function(V, name="reaction")
