@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from fibrousx import errors, level_sets, measures, mesh_quality, solutions
+from fibrousx import errors, level_sets, measures, mesh_quality, solutions, tractions
 from fibrousx.errors import UserError
 from fibrousx.problem import CellProblem
 from fibrousx.results import UnreadableResults, censored, is_censored, read_status, write_json
@@ -174,7 +174,9 @@ def measure(case, problem) -> dict:
     distances X_c (the first line's is ``X_c_over_R``; censored where the
     profile stays above the level out to the boundary, see
     :func:`fibrousx.measures.sensing_distance`), F(X) for spheres,
-    the aligned region's reach X_t; u and F0 in the user's units."""
+    the aligned region's reach X_t; the cell's forces on the gel
+    (contractility, net force, dipole: :mod:`fibrousx.tractions`); u, F0 and
+    the forces in the user's units."""
     geo, units = problem.geometry, problem.units
     out = {}
     for i, name in enumerate(geo.profile_lines()):
@@ -192,6 +194,7 @@ def measure(case, problem) -> dict:
                                 "measure": "4 pi X^2 P_RR (nominal stress, reference sphere)"}
     if case.lambda_c is not None:
         out.update(aligned_region(problem, case.lambda_c))
+    out["tractions"] = tractions.surface_forces(problem).summary()
     return out
 
 

@@ -174,3 +174,25 @@ def test_parallel_equals_serial():
     # projection's CG to rtol 1e-12)
     assert abs(C1 / C0 - 1) < 1e-12 and np.abs(M1 - M0).max() < 1e-12 * abs(M0).max()
     assert abs(t1 / t0 - 1) < 1e-11
+
+
+def test_run_records_the_cell_forces(tmp_path):
+    """`fibrousx run` of the Lamé sphere in physical units (R = 10 µm,
+    E = 2 kPa): results.json holds the contractility in kPa µm² = nN,
+    4π R² σ_rr, and the net force and dipole."""
+    import json
+
+    from fibrousx.case import Case
+    from fibrousx.run import run
+
+    R, E_b = 10.0, 2.0
+    case = Case.from_dict({"geometry": {"type": "AxisymmetricCell", "R": R, "alpha": 0.0, "L": 5 * R,
+                                        "outer": "sphere", "h_cell": 0.1 * R, "growth": 0.3, "h_max": 0.5 * R},
+                           "material": {"type": "LinearElastic", "E_b": E_b, "nu": NU},
+                           "loading": {"strain": U0}}, name="lame")
+    run(case, tmp_path / "out", fields=False, quiet=True)
+    forces = json.loads((tmp_path / "out" / "results.json").read_text())["measures"]["tractions"]
+    closed = 4 * math.pi * R**2 * E_b * lame_sigma_rr(1.0, 5.0)  # lame_sigma_rr is in units of E
+    assert abs(forces["contractility"] / closed - 1) < 3e-4  # measured 9.7e-5 (the same mesh in units of R)
+    assert abs(forces["net_force"][2]) < 1e-12 * closed
+    assert np.trace(forces["force_dipole"]) == pytest.approx(-R * closed, rel=3e-4)
