@@ -59,7 +59,7 @@ from fibrousx import compat
 from fibrousx.forms import hyperelastic_forms, volume_element
 from fibrousx.sampling import mirror_planes
 
-#: A node within this fraction of the matrix size of a mirror plane lies on it.
+#: A node within this fraction of the cell size R of a mirror plane lies on it.
 ON_PLANE = 1e-9
 
 
@@ -164,51 +164,80 @@ def whole_surface(points, forces, planes, tolerance):
     return points, forces
 
 
-def surface_forces(problem, tag=None) -> SurfaceForces:
-    """The forces on the gel at the boundary ``tag`` (default the cell
-    interface, "cell"; or a sequence of boundary names: their union, each
-    node once) of the solved ``problem`` (a
-    :class:`fibrousx.problem.CellProblem` holding its converged state), in the
-    case's units (module docstring)."""
+def _boundary(problem, tag):
+    """(names, local DOF blocks, owned ones) of the boundary ``tag``."""
     names = (tag,) if isinstance(tag, str) else tuple(tag or ("cell",))
-    V, units, geometry = problem.V, problem.units, problem.geometry
-    domain = V.mesh
-    comm = domain.comm
-    gdim, bs = domain.geometry.dim, V.dofmap.index_map_bs
+    V = problem.V
     facets = np.unique(np.concatenate([problem.mesh.facets(name) for name in names]))
+    on = dolfinx.fem.locate_dofs_topological(V, V.mesh.topology.dim - 1, facets)
+    return names, on, on[on < V.dofmap.index_map.size_local]
+
+
+def _model_forces(problem, names, nodes):
+    """The nodal forces (len(nodes), gdim) at the owned DOF blocks ``nodes``
+    of the boundaries ``names``, in the problem's units (the reference
+    modulus × R²), a symmetry condition's own reaction taken out."""
+    V = problem.V
     residual = _internal_residual(problem)
     b = compat.create_vector(residual)
     with b.localForm() as local:
         local.set(0.0)
     dolfinx.fem.petsc.assemble_vector(b, residual)
     b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-    owned = V.dofmap.index_map.size_local
-    on = dolfinx.fem.locate_dofs_topological(V, domain.topology.dim - 1, facets)
-    nodes = on[on < owned]
-    nodal = b.array_r.reshape(-1, bs)[nodes].copy()  # problem units: reference modulus × R²
+    nodal = b.array_r.reshape(-1, V.dofmap.index_map_bs)[nodes].copy()
     b.destroy()
-    for other in geometry.boundaries:  # a symmetry condition's own reaction (module docstring)
+    for other in problem.geometry.boundaries:  # module docstring, "Symmetry"
         if other.imposed and other.normal is not None and other.name not in names:
-            held = dolfinx.fem.locate_dofs_topological(V, domain.topology.dim - 1, problem.mesh.facets(other.name))
+            held = dolfinx.fem.locate_dofs_topological(V, V.mesh.topology.dim - 1, problem.mesh.facets(other.name))
             nodal[np.isin(nodes, held), other.normal] = 0.0
+    return nodal
+
+
+def _whole(problem, nodes, nodal):
+    """Points and forces of the whole surface (module docstring), gathered
+    from every rank, in the case's units."""
+    V, units, geometry = problem.V, problem.units, problem.geometry
+    comm = V.mesh.comm
+    centre = np.asarray(geometry.cell_centre, dtype=float)
+    planes = [k for k in mirror_planes(geometry) if abs(centre[k]) <= ON_PLANE * geometry.R]
+    x = V.tabulate_dof_coordinates()[nodes, : V.mesh.geometry.dim]
+    x, f = whole_surface(x, nodal, planes, ON_PLANE * geometry.R)
+    if comm.size > 1:
+        x, f = np.concatenate(comm.allgather(x)), np.concatenate(comm.allgather(f))
+    return x * units.length, f * units.force
+
+
+def nodal_forces(problem, tag=None) -> tuple[np.ndarray, np.ndarray]:
+    """(points, forces) of the whole surface ``tag`` (:func:`surface_forces`)
+    without the Functions: what :func:`contractility` and
+    :func:`force_dipole` take."""
+    names, _, nodes = _boundary(problem, tag)
+    return _whole(problem, nodes, _model_forces(problem, names, nodes))
+
+
+def surface_forces(problem, tag=None) -> SurfaceForces:
+    """The forces on the gel at the boundary ``tag`` (default the cell
+    interface, "cell"; or a sequence of boundary names: their union, each
+    node once) of the solved ``problem`` (a
+    :class:`fibrousx.problem.CellProblem` holding its converged state), in the
+    case's units (module docstring)."""
+    names, on, nodes = _boundary(problem, tag)
+    nodal = _model_forces(problem, names, nodes)
+    V, units = problem.V, problem.units
     values = np.zeros_like(problem.u.x.array)
-    values.reshape(-1, bs)[nodes] = nodal
+    values.reshape(-1, V.dofmap.index_map_bs)[nodes] = nodal
     reaction = dolfinx.fem.Function(V, name="reaction")
     reaction.x.array[:] = values * units.force
     reaction.x.scatter_forward()
     traction = _project(problem, names, on, values)
     traction.x.array[:] *= units.stress
-    centre = np.asarray(geometry.cell_centre, dtype=float)
-    planes = [k for k in mirror_planes(geometry) if abs(centre[k]) <= ON_PLANE * geometry.L]
-    x = V.tabulate_dof_coordinates()[nodes, :gdim]
-    x, f = whole_surface(x, nodal, planes, ON_PLANE * geometry.L)
-    points = np.concatenate(comm.allgather(x * units.length)) if comm.size > 1 else x * units.length
-    forces = np.concatenate(comm.allgather(f * units.force)) if comm.size > 1 else f * units.force
+    points, forces = _whole(problem, nodes, nodal)
     total = np.zeros(3)
     total[-1] = forces[:, -1].sum()
-    if gdim == 3:
+    if V.mesh.geometry.dim == 3:
         total[:2] = forces[:, :2].sum(axis=0)
-    return SurfaceForces(reaction, traction, points, forces, total, centre * units.length, "+".join(names))
+    centre = np.asarray(problem.geometry.cell_centre, dtype=float) * units.length
+    return SurfaceForces(reaction, traction, points, forces, total, centre, "+".join(names))
 
 
 def _rings(points):

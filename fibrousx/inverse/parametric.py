@@ -16,7 +16,10 @@ value (of J with unit columns) is below :data:`RCOND` of the largest, or if
 its standard error exceeds :data:`MAX_RELATIVE_ERROR` of its scale: its
 magnitude for the contraction strains and material parameters, the largest
 measured bead displacement for the drift t, that over the largest bead
-distance for the rotation ω.
+distance for the rotation ω.  The cell's contractility at the estimate
+comes with its standard error (:func:`contractility_estimate`), in the
+force unit of the case's modulus and length (the modulus is the user's:
+the beads do not tell it).
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ from fibrousx.loading import Contraction
 RCOND = 1e-8
 #: A standard error above this fraction of the parameter's scale means "not identified".
 MAX_RELATIVE_ERROR = 1.0
+#: Relative step of the contractility's derivative along the sensitivities.
+TANGENT_STEP = 1e-6
 
 
 def bounds(names):
@@ -79,6 +84,51 @@ def contraction_errors(eps_a, eps_b, cov2):
             "beta": float(value[1]), "beta_std_error": float(err[1])}
 
 
+def contractility_estimate(model, values, cov, identified) -> dict:
+    """The contractility C (:func:`fibrousx.tractions.contractility`, in the
+    case's force unit: its modulus × length²) at the estimate ``values`` and
+    its standard error √(gᵀ Σ g), the parameters' covariance Σ propagated
+    through g = dC/dp.  g from the sensitivities w = ∂u/∂p at the estimate:
+    C at the tangent states u ± h w (a material parameter moved by ± h too),
+    central differences, error O(h²), residual assemblies only (no solve
+    beyond the sensitivities); the drift moves no force (g = 0).  The error
+    is not given if a parameter that moves C is not identified."""
+    from fibrousx.stress import update_constants
+    from fibrousx.tractions import contractility, nodal_forces
+
+    problem = model.problem
+    model.solve(values)
+    w = model.sensitivities()
+    p = model.split(values)
+    u = problem.u.x.array.copy()
+    value = contractility(*nodal_forces(problem))
+    g = np.zeros(len(values))
+    try:
+        for j, name in enumerate(model.names):
+            if name not in w:
+                continue
+            h = TANGENT_STEP * max(abs(p[name]), 1.0)
+            side = []
+            for step in (h, -h):
+                problem.u.x.array[:] = u + step * w[name]
+                if name in model.material_names:
+                    update_constants(problem.constants, model.material({**p, name: p[name] + step}))
+                side.append(contractility(*nodal_forces(problem)))
+            g[j] = (side[0] - side[1]) / (2 * h)
+    finally:
+        problem.u.x.array[:] = u
+        if model.material_names:
+            update_constants(problem.constants, model.material(p))
+    out = {"value": value, "gradient": dict(zip(model.names, g.tolist()))}
+    moves = g != 0.0
+    if np.all(np.asarray(identified)[moves]):
+        out["std_error"] = float(np.sqrt(max(g[moves] @ cov[np.ix_(moves, moves)] @ g[moves], 0.0)))
+    else:
+        out["std_error"] = None
+        out["note"] = "no standard error: a parameter that moves the contractility is not identified"
+    return out
+
+
 def fit(model, beads, x0=None, max_nfev=40, log=None) -> dict:
     """Fit ``model``'s parameters to ``beads`` (in the case's unit); returns
     the estimates, uncertainties, identifiability, misfit history and the
@@ -125,6 +175,7 @@ def fit(model, beads, x0=None, max_nfev=40, log=None) -> dict:
         i, j = names.index("epsilon_a"), names.index("epsilon_b")
         cov = covariance(sol.jac, s2, rcond=RCOND)
         out["derived"] = contraction_errors(sol.x[i], sol.x[j], cov[np.ix_([i, j], [i, j])])
+    out["contractility"] = contractility_estimate(model, sol.x, covariance(sol.jac, s2, rcond=RCOND), identified)
     fitted = model.displacements(sol.x)
     out["beads"] = {"line": beads.lines.tolist(), "x": beads.x.tolist(), "measured": beads.u.tolist(),
                     "fitted": fitted.tolist(), "residual": (fitted - beads.u).tolist()}
