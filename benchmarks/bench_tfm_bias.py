@@ -125,8 +125,8 @@ def main():
               f"| {r['rms']:.2e} | {r['C']:.4g} | {r['C_true']:.4g} | {r['C'] / r['C_true'] - 1:+.1%} "
               f"| {r['C_true'] / r['C']:.3g} | {r['C'] * calibration[r['gel']] / r['C_true'] - 1:+.1%} |")
     print(f"\n† a contraction strain at the fit's bound {STRAIN_BOUND}: no contraction below it explains the beads. "
-          "‡ a parameter the fit reports as not identified (its best-fit value shown). Δε are in units of the true ε_b; C in E_b R²; E_match and the calibration (at the smallest contraction) "
-          "as in the docstring.")
+          "‡ a parameter the fit reports as not identified (its best-fit value shown). Δε are in units of the "
+          "true ε_b; C in E_b R²; E_match and the calibration (at the smallest contraction) as in the docstring.")
     return rows
 
 
