@@ -53,3 +53,38 @@ def test_contractility_gradient_equals_forward_solves():
     assert error.max() < 1.6e-6, error
     assert np.all(g[3:] == 0.0)
     assert est["std_error"] == pytest.approx(np.linalg.norm(g), rel=1e-12)  # Σ = I
+
+
+PAPER_GEL = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0}
+
+
+def test_linear_tfm_in_a_fibrous_gel_overestimates_contraction_and_underestimates_force():
+    """Bead data of the paper's fibrous gel (20 % volume contraction, β =
+    0.8, fine mesh), inverted with the fibrous gel itself and with a linear
+    gel at the fibrous gel's E_b (coarse mesh; benchmarks/bench_tfm_bias.py
+    at a small size): the fibrous fit recovers the volume contraction and
+    the contractility of the fine forward solve; the linear one needs about
+    twice the contraction and still pulls with less force."""
+    from fibrousx.inverse.beads import Beads
+    from fibrousx.inverse.model import BeadModel
+    from fibrousx.inverse.parametric import fit
+    from fibrousx.loading import Contraction
+    from fibrousx.tractions import contractility, nodal_forces
+
+    x = shell(300)
+    truth = Contraction.from_volume(0.2, 0.8)
+    loading = {"volume_contraction": 0.2, "beta": 0.8}
+    fine = BeadModel(spheroid(0.06, 0.3, PAPER_GEL, loading), x)
+    u = fine.displacements(np.array([truth.epsilon_a, truth.epsilon_b, 0.02, -0.01, 0.03]))
+    C_true = contractility(*nodal_forces(fine.problem))
+    fine.destroy()
+    found = {}
+    for name, material in (("fibrous", PAPER_GEL), ("linear", {"type": "LinearElastic", "E_b": 1.0, "nu": 0.3})):
+        model = BeadModel(spheroid(material=material, loading=loading), x)
+        res = fit(model, Beads(x, u, None, np.arange(len(x)) + 2, "R"))
+        model.destroy()
+        eps = res["x"][:2]
+        found[name] = (Contraction(*eps).volume_contraction - 0.2, res["contractility"]["value"] / C_true - 1)
+    assert abs(found["fibrous"][0]) < 3e-4 and abs(found["fibrous"][1]) < 1e-3  # measured 1e-4, 2e-4
+    assert found["linear"][0] > 0.15  # measured +0.222: 42 % instead of 20 %
+    assert found["linear"][1] < -0.2  # measured −29.5 % at E_b

@@ -5,7 +5,8 @@ sensitivities by tangent-linear solves.
 
 The contraction enters as Dirichlet data on the cell interface,
 g(p) = ε_a G_a + ε_b G_b (:mod:`fibrousx.loading`: G_a = −(x − x_c, y − y_c, 0),
-G_b = −(0, 0, z − z_c)).  At a converged state u(p), R(u(p), p) = 0, so
+G_b = −(0, 0, z − z_c); for an imported cell the same about its centroid
+with the long axis its longest principal axis, :func:`long_axis`).  At a converged state u(p), R(u(p), p) = 0, so
 the sensitivity w = ∂u/∂p solves the linear system with the Jacobian
 K = ∂R/∂u at u(p):
 
@@ -43,7 +44,8 @@ from petsc4py import PETSc
 
 from fibrousx import compat
 from fibrousx.errors import UserError
-from fibrousx.geometry import SpheroidalCell
+from fibrousx.geometry import ImportedCell, SpheroidalCell
+from fibrousx.loading import Contraction, PrincipalContraction
 from fibrousx.materials import MATERIALS
 from fibrousx.sampling import Sampler, SymmetryMap, mirror_planes
 from fibrousx.solver import ConvergenceError, continuation
@@ -62,20 +64,30 @@ class ForwardFailure(RuntimeError):
     """A forward solve that failed, with the parameters it failed at."""
 
 
-def _unit_strain(V, centre, along_axis):
+def _unit_strain(V, centre, axis, along_axis):
     """G_a (``along_axis`` False) or G_b on V: the interface displacement of a
-    unit contractile strain across or along the long axis."""
-    gdim = V.mesh.geometry.dim
+    unit contractile strain across or along the long axis ``axis`` (a unit
+    vector), −P (x − c) with P = n nᵀ along it, I − n nᵀ across."""
+    n = np.asarray(axis, dtype=float)
+    P = np.outer(n, n) if along_axis else np.eye(len(n)) - np.outer(n, n)
     G = dolfinx.fem.Function(V)
-
-    def values(x):
-        out = np.zeros((gdim, x.shape[1]))
-        for i in ([gdim - 1] if along_axis else range(gdim - 1)):
-            out[i] = -(x[i] - centre[i])
-        return out
-
-    G.interpolate(values)
+    G.interpolate(lambda x: -P @ (x[: len(n)] - np.asarray(centre, dtype=float)[:, None]))
     return G.x.array.copy()
+
+
+def long_axis(problem):
+    """(centre, long axis) of the contraction's ε_a, ε_b: the model's z about
+    the cell centre, or, for a contraction along the cell's principal axes
+    (:class:`fibrousx.loading.PrincipalContraction`: an imported cell), its
+    given axis or the cell's longest principal axis, about its centroid."""
+    from fibrousx.cell_shape import cell_shape
+
+    contraction = problem.contraction
+    if isinstance(contraction, PrincipalContraction):
+        shape = cell_shape(problem.mesh)
+        axis = shape.principal[1][:, 0] if contraction.axis is None else contraction.axis
+        return shape.centroid, np.asarray(axis, dtype=float)
+    return np.asarray(problem.cell_centre, dtype=float), np.eye(problem.mesh.mesh.geometry.dim)[-1]
 
 
 def parameter_names(case, material=(), rotation=False) -> tuple:
@@ -83,9 +95,9 @@ def parameter_names(case, material=(), rotation=False) -> tuple:
     parameters named in ``material``, the drift t (and ω); refuses a case
     that is not a cell in a matrix and a parameter the material lacks."""
     geometry = case.geometry
-    if not isinstance(geometry, SpheroidalCell):
+    if not isinstance(geometry, SpheroidalCell | ImportedCell):
         raise InverseError(f"[geometry] type = {type(geometry).__name__}: inversion needs a cell in a matrix "
-                           "(AxisymmetricCell, CellPairAxisymmetric, OctantCell, FullBoxCell)")
+                           "(AxisymmetricCell, CellPairAxisymmetric, OctantCell, FullBoxCell, ImportedCell)")
     fields = [f.name for f in dataclasses.fields(case.material)]
     for name in material:
         if name not in fields or name == "E_b":
@@ -121,9 +133,9 @@ class BeadModel:
         if len(data) != 1:
             raise InverseError("inversion needs the whole interface displacement prescribed")
         self.g = data[0]
-        centre = problem.cell_centre
-        self.G = {"epsilon_a": _unit_strain(problem.V, centre, False),
-                  "epsilon_b": _unit_strain(problem.V, centre, True)}
+        centre, axis = long_axis(problem)
+        self.G = {"epsilon_a": _unit_strain(problem.V, centre, axis, False),
+                  "epsilon_b": _unit_strain(problem.V, centre, axis, True)}
         self.counts = {"forward_solves": 0, "newton_iterations": 0, "jacobian_assemblies": 0, "linear_solves": 0,
                        "failed_attempts": 0}
         self._p = None  # the parameters (dict) of the converged state held in u
@@ -148,7 +160,10 @@ class BeadModel:
 
     def initial(self):
         """The case's contraction and material, zero drift."""
-        p = {"epsilon_a": self.case.contraction.epsilon_a, "epsilon_b": self.case.contraction.epsilon_b}
+        c = self.case.contraction
+        if isinstance(c, PrincipalContraction):  # (ε_b, ε_a, ε_a) along the principal axes
+            c = Contraction(c.epsilons[1], c.epsilons[0])
+        p = {"epsilon_a": c.epsilon_a, "epsilon_b": c.epsilon_b}
         p.update({k: float(getattr(self.case.material, k)) for k in self.material_names})
         return np.array([p.get(k, 0.0) for k in self.names])
 
