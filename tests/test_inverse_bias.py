@@ -88,3 +88,52 @@ def test_linear_tfm_in_a_fibrous_gel_overestimates_contraction_and_underestimate
     assert abs(found["fibrous"][0]) < 3e-4 and abs(found["fibrous"][1]) < 1e-3  # measured 1e-4, 2e-4
     assert found["linear"][0] > 0.15  # measured +0.222: 42 % instead of 20 %
     assert found["linear"][1] < -0.2  # measured −29.5 % at E_b
+
+
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "meshes" / "examples"
+
+
+def test_an_imported_spheroid_through_the_command(tmp_path):
+    """`fibrousx invert` on the shipped spheroid STL (4 × 4 × 8, unit R, in
+    a ball of gel of radius 4R; P1, h_cell 0.35R), the beads made on a finer
+    mesh of the same surface (h_cell 0.2R, growth 0.3): the contraction
+    along the cell's principal axes and the drift recovered, the beads
+    placed inside the cell dropped with their count, the contractility with
+    its standard error."""
+    import json
+
+    from fibrousx.case import Case
+    from fibrousx.cli import main
+    from fibrousx.inverse.model import BeadModel
+
+    geometry = {"type": "ImportedCell", "surface": str(EXAMPLES / "spheroid.stl"), "unit": "R", "gel": "sphere",
+                "gel_size": 4.0, "growth": 0.5, "h_max": 1.0}
+    rest = {"material": MATERIAL, "loading": {"volume_contraction": 0.3, "beta": 0.8, "axes": "principal"},
+            "solver": {"degree": 1, "petsc": {"ksp_type": "preonly", "pc_type": "lu"}}}
+    truth = np.array([0.1, 0.3, 0.02, -0.01, 0.03])
+    fine = Case.from_dict({"geometry": {**geometry, "h_cell": 0.2, "growth": 0.3}, **rest}, name="fine")
+    centre = np.asarray(fine.geometry.cell_centre)
+    x = centre + shell(300, inner=2.0, outer=3.5)
+    model = BeadModel(fine, x)
+    u = model.displacements(truth)
+    model.destroy()
+    inside = centre + 0.3 * np.eye(3)[[0, 1, 2, 0, 1]] * [[1], [1], [1], [-1], [-1]]  # within the cell
+    rows = np.vstack([np.hstack([x, u]), np.hstack([inside, np.zeros((5, 3))])])
+    (tmp_path / "beads.csv").write_text("# units: R\nx,y,z,ux,uy,uz\n"
+                                        + "\n".join(",".join(f"{v:.12g}" for v in r) for r in rows) + "\n")
+    case = tmp_path / "case.toml"
+    case.write_text('schema = 2\nname = "imported"\n[geometry]\n'
+                    + "".join(f"{k} = {json.dumps(v)}\n" for k, v in {**geometry, "h_cell": 0.35}.items())
+                    + "[material]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in MATERIAL.items())
+                    + '[loading]\nvolume_contraction = 0.3\nbeta = 0.8\naxes = "principal"\n'
+                    + '[solver]\ndegree = 1\n[solver.petsc]\nksp_type = "preonly"\npc_type = "lu"\n')
+    assert main(["invert", str(case), "--beads", str(tmp_path / "beads.csv"), "--out", str(tmp_path / "out")]) == 0
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    est = np.array([res["estimates"][k]["value"] for k in res["parameters"]])
+    assert res["bead_counts"]["inside_cell"] == 5 and res["bead_counts"]["used"] == 300
+    strain_error = np.abs(est[:2] - truth[:2]).max() / truth[1]
+    # P1 on both meshes: the discretisation error of the 3D fibrous solve dominates (measured 3.86e-2 of ε_b,
+    # tolerance 0.1; the axisymmetric P2 spheroid of test_inverse.py: 2.4e-4)
+    assert strain_error < 0.1
+    assert np.abs(est[2:] - truth[2:]).max() < 3e-3  # measured 1.1e-3 (|t| ≤ 0.03), tolerance 3e-3
+    assert res["contractility"]["std_error"] > 0

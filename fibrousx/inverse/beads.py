@@ -181,8 +181,12 @@ def inside_cell_or_outside_gel(geometry, model_points):
     coordinates (:class:`fibrousx.sampling.SymmetryMap`; its unit)."""
     p = np.asarray(model_points, dtype=float)
     c = np.asarray(geometry.cell_centre, dtype=float)
-    q = ((p[:, :-1] - c[:-1]) ** 2).sum(axis=1) / geometry.a**2 + (p[:, -1] - c[-1]) ** 2 / geometry.b**2
     L = geometry.L
+    if not hasattr(geometry, "a"):  # an imported cell: the tests of its mesh-size field (gel box or ball)
+        lo, hi = geometry._gel_box
+        outside = np.linalg.norm(p - c, axis=1) > L if geometry.gel == "sphere" else np.any((p < lo) | (p > hi), axis=1)
+        return ~geometry._refinement()[2](p) & ~outside, outside
+    q = ((p[:, :-1] - c[:-1]) ** 2).sum(axis=1) / geometry.a**2 + (p[:, -1] - c[-1]) ** 2 / geometry.b**2
     if geometry.ball:
         outside = np.linalg.norm(p, axis=1) > L
     else:
