@@ -40,12 +40,12 @@ def sphere_axisymmetric(comm=MPI.COMM_WORLD):
 
 
 def radial_traction(p, sf):
-    """t · e_ρ at the boundary's nodes over the closed form's −σ_rr."""
+    """t · e_ρ at the boundary's nodes."""
     x = p.V.tabulate_dof_coordinates()[:, : p.mesh.mesh.geometry.dim]
     t = sf.traction.x.array.reshape(len(x), -1)
     on = np.linalg.norm(t, axis=1) > 0
     e = x[on] / np.linalg.norm(x[on], axis=1)[:, None]
-    return np.einsum("ki,ki->k", t[on], e) / -lame_sigma_rr(1.0, p.geometry.L)
+    return np.einsum("ki,ki->k", t[on], e)
 
 
 def test_reactions_balance_the_outer_boundary():
@@ -82,7 +82,7 @@ def test_lame_sphere_axisymmetric():
     C = contractility(sf.points, sf.forces)
     assert abs(C / closed - 1) < 3e-4, C / closed - 1  # measured 9.7e-5, tolerance 3e-4
     assert abs(sf.total[2]) < 1e-12 * C and sf.total[:2].tolist() == [0.0, 0.0]  # measured 2e-17 of C
-    r = radial_traction(p, sf)
+    r = radial_traction(p, sf) / -lame_sigma_rr(1.0, 5.0)
     assert np.abs(r - 1).max() < 0.03, (r.min(), r.max())  # measured 0.9945-1.0103, tolerance 3 %
     M, eigenvalues = force_dipole(sf.points, sf.forces)
     x, f = sf.points, sf.forces
@@ -196,3 +196,25 @@ def test_run_records_the_cell_forces(tmp_path):
     assert abs(forces["contractility"] / closed - 1) < 3e-4  # measured 9.7e-5 (the same mesh in units of R)
     assert abs(forces["net_force"][2]) < 1e-12 * closed
     assert np.trace(forces["force_dipole"]) == pytest.approx(-R * closed, rel=3e-4)
+
+
+def test_a_pressure_is_its_own_reaction():
+    """A dead pressure p on the cavity (the interface is free, no Dirichlet
+    DOFs there): the nodal forces of the strain energy are the load's, the
+    cell pushes, so contractility = −4πR² p, and the traction is p e_r."""
+    from fibrousx.geometry import AxisymmetricCell
+    from fibrousx.materials import LinearElastic
+    from fibrousx.problem import CellProblem
+    from fibrousx.surface_loads import Pressure
+    from fibrousx.tractions import contractility, surface_forces
+
+    p = 0.01
+    pr = CellProblem(AxisymmetricCell(a=1.0, b=1.0, L=4.0, outer="sphere", h_cell=0.1, growth=0.3, h_max=1.0,
+                                      order=2), LinearElastic(E_b=1.0, nu=0.3), Pressure(p), degree=2)
+    pr.solve()
+    sf = surface_forces(pr)
+    C = contractility(sf.points, sf.forces)
+    r = radial_traction(pr, sf) / p
+    assert abs(C / (-4 * math.pi * p) - 1) < 9e-7  # measured −2.9e-7 (the P2 arc's area), tolerance 9e-7
+    assert np.abs(r - 1).max() < 2.2e-3  # measured 0.99989-1.00073, tolerance 2.2e-3
+    pr.solver.destroy()
