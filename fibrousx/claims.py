@@ -8,7 +8,14 @@ condition (``when = "ours > paper"``), evaluated on the numbers, holds.
 
 The verdict policy, fixed in advance and the same for every claim, with
 ``tol = our error bar + the paper's reading precision`` (an error bar not
-yet estimated counts as 0 and is shown as such):
+yet estimated counts as 0 and is shown as such).  Our error bar of a
+mesh-dependent number is its grid-convergence record
+(:class:`fibrousx.gridconvergence.GridConvergence`, three meshes of one
+family): the GCI where the sequence is in the asymptotic range, Roache's
+conservative error (safety factor 3 at the formal order) where it is not —
+the claim's row says which; a number censored on some mesh of its family
+has no error bar (counts as 0; shown as a bound).  Other error bars (a
+fit's standard error, a histogram's half bin) are plain numbers.
 
 - ours x, paper P:        reproduced if |x − P| ≤ tol, else differs;
 - ours x, paper "> P":    reproduced if x ≥ P − tol, else differs;
@@ -34,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from fibrousx.errors import UserError
+from fibrousx.gridconvergence import GridConvergence
 from fibrousx.results import Censored, Failed, Value, read_document
 
 CLAIMS_FILE = Path(__file__).parent / "studies" / "claims.toml"
@@ -59,6 +67,7 @@ class Claim:
     units: str
     ours: Value                     # our value (a number, a bound, a failed case, None)
     error: float | None             # our error bar (None: not estimated; the policy uses 0)
+    convergence: GridConvergence | None  # the mesh family's record the error bar comes from (None: another kind)
     values: dict[str, Value]        # named values of a qualitative claim (or context of a numeric one)
     verdict: str
     notes: tuple[str, ...]          # the notes whose conditions hold for these numbers
@@ -153,7 +162,7 @@ def condition(text: str, names: dict) -> bool:
 
 # -- our values, found in a study's typed result by path ------------------------------------------
 
-def resolve(result, path: str) -> Value:
+def resolve(result, path: str) -> Value | GridConvergence:
     """The value at ``path`` ("cases/fibrous m=0/range_1_percent": fields,
     dict keys and list indices separated by '/') of a study's result; a
     failed case met on the way is returned as such; a missing result gives
@@ -174,7 +183,7 @@ def resolve(result, path: str) -> Value:
             x = x[int(part)]
         else:
             raise ClaimError(f"claims: {part!r} of a {type(x).__name__} (path {path!r})")
-    if x is None or isinstance(x, Censored | Failed):
+    if x is None or isinstance(x, Censored | Failed | GridConvergence):
         return x
     if isinstance(x, bool | np.bool_):
         return float(x)
@@ -204,7 +213,9 @@ def evaluate(entry: dict, results: dict) -> Claim:
     study = entry["study"]
     values = {name: _at(results, study, path) for name, path in entry.get("values", {}).items()}
     ours = _at(results, study, entry["ours"]) if "ours" in entry else None
-    error = _at(results, study, entry["error"]) if "error" in entry else None
+    bar = _at(results, study, entry["error"]) if "error" in entry else None
+    convergence = bar if isinstance(bar, GridConvergence) else None
+    error = convergence.error if convergence is not None else bar
     error = error if isinstance(error, float) and math.isfinite(error) else None
     paper = entry.get("paper")
     paper = None if paper is None else float(paper)
@@ -226,8 +237,8 @@ def evaluate(entry: dict, results: dict) -> Claim:
             continue
     return Claim(study=study, figure=entry["figure"], statement=entry["statement"], paper=paper,
                  paper_text=entry["paper_text"], precision=precision, paper_bound=entry.get("paper_bound"),
-                 units=entry.get("units", ""), ours=ours, error=error, values=values, verdict=judged,
-                 notes=tuple(notes), failed=_failed([ours, *values.values()]))
+                 units=entry.get("units", ""), ours=ours, error=error, convergence=convergence, values=values,
+                 verdict=judged, notes=tuple(notes), failed=_failed([ours, bar, *values.values()]))
 
 
 ENTRY_KEYS = {"study", "figure", "statement", "paper", "paper_text", "precision", "paper_bound", "units", "ours",

@@ -54,7 +54,19 @@ SAFETY_UNVERIFIED = 3.0
 #: The observed orders accepted as asymptotic unless a caller states its own.
 BAND = (0.5, 3.0)
 #: The mesh family's factors unless a caller gives its own: h, √2 h, 2 h.
+#: r = √2 is the smallest ratio above the 1.3 Celik et al. ask for that keeps
+#: the coarsest member of the studies' quick family (h_cell = 0.2R at the
+#: cell) resolving the cell; in 2D (r, z) the coarser members cost about 1/2
+#: and 1/4 of the finest, so a family costs about 1.75 runs of the finest.
 FACTORS = (1.0, math.sqrt(2.0), 2.0)
+#: Level-set measures (README "Why these orders"): formal order 1 for all.
+#: X_t, a level set of the largest stretch (a gradient that jumps between
+#: elements): observed orders in [0.5, 2] called asymptotic.  X_c and the
+#: decay ranges, level sets of the (P2) displacement, read between profile
+#: samples and with the patch edge's singularity: orders in [0.5, 3].
+LEVEL_SET_FORMAL = 1.0
+STRETCH_LEVEL_SET_BAND = (0.5, 2.0)
+DISPLACEMENT_LEVEL_SET_BAND = (0.5, 3.0)
 
 
 @dataclass(frozen=True)
@@ -73,9 +85,9 @@ class GridConvergence:
     asymptotic: bool
     reason: str
     extrapolated: float = math.nan
-    values: tuple = ()
-    ratios: tuple = ()
-    band: tuple = BAND
+    values: tuple[float, ...] = ()
+    ratios: tuple[float, ...] = ()
+    band: tuple[float, ...] = BAND
     bound: str | None = None
 
     def to_dict(self) -> dict:
@@ -87,6 +99,17 @@ def scaled(geometry, factor: float):
     (h_cell, growth and h_max all times ``factor``; module docstring)."""
     return dataclasses.replace(geometry, h_cell=factor * geometry.h_cell, growth=factor * geometry.growth,
                                h_max=factor * geometry.h_max)
+
+
+def scaled_case(case: dict, factor: float) -> dict:
+    """A case dict's member of its mesh family of size field factor × h(d)
+    (its geometry's h_cell, growth and h_max, the geometry's default h_max
+    where the dict leaves it out, all times ``factor``)."""
+    from fibrousx.case import Case
+
+    geometry = scaled(Case.from_dict(case).geometry, factor)
+    return {**case, "geometry": {**case["geometry"], "h_cell": geometry.h_cell, "growth": geometry.growth,
+                                 "h_max": geometry.h_max}}
 
 
 def observed_order(values, ratios, tol=1e-12, max_iterations=200):
@@ -163,10 +186,23 @@ def on_mesh_family(run_case, geometry, factors=FACTORS, band=BAND, formal=None) 
     ``band`` (lo, hi) and ``formal`` (the formal order) are one for all
     numbers, or mappings from their names (:func:`estimate`'s defaults for
     names left out).  Returns name → :class:`GridConvergence`."""
+    factors = family(factors)
+    return records([run_case(scaled(geometry, f)) for f in factors], factors, band, formal)
+
+
+def family(factors) -> list[float]:
+    """The size-field factors of a mesh family, finest first; three distinct
+    positive ones or a ValueError."""
     factors = sorted(float(f) for f in factors)
     if len(factors) != 3 or factors[0] <= 0 or len(set(factors)) != 3:
         raise ValueError(f"a mesh family needs three distinct positive factors, got {factors}")
-    results = [run_case(scaled(geometry, f)) for f in factors]
+    return factors
+
+
+def records(results, factors, band=BAND, formal=None) -> dict:
+    """name → :class:`GridConvergence` of the mappings ``results`` (name →
+    value or censored value, one per member, in the order of ``factors``,
+    finest first); ``band`` and ``formal`` as for :func:`on_mesh_family`."""
     ratios = (factors[1] / factors[0], factors[2] / factors[1])
     out = {}
     for name in results[0]:

@@ -21,6 +21,9 @@ from fibrousx.errors import UserError
 from fibrousx.results import Censored, Failed, atomic_write_text, provenance
 
 TITLE = "fibrousx reproduction of Wang et al. (Biophys. J. 2014)"
+ERROR_BARS = ("Error bars of mesh-dependent numbers: three meshes of one family (the whole size field × 1, √2, 2; "
+              "fibrousx.gridconvergence), the verdict reproduced where |ours − paper| ≤ error bar + the paper's "
+              "precision; with")
 
 
 def load_results(d: Path) -> dict:
@@ -44,22 +47,43 @@ def fmt(x, units="", digits=3) -> str:
     return f"{x:.{digits}g}{units}"
 
 
+def ours_with_error(c: Claim) -> str:
+    """Our value ± our error bar ("± 0 (not estimated)" where there is none
+    but the policy counts 0)."""
+    if c.paper is None:
+        return "; ".join(f"{k} {fmt(v)}" for k, v in c.values.items())
+    if c.error is None or isinstance(c.ours, Censored | Failed) or c.ours is None:
+        return fmt(c.ours, c.units)
+    units = f" {c.units}" if c.units else ""
+    return f"{fmt(c.ours)} ± {c.error:.2g}{units}"
+
+
+def convergence(c: Claim) -> str:
+    """How the error bar was found: the observed order of the mesh family,
+    or why it has none, or another kind of error bar, or none."""
+    g = c.convergence
+    if c.paper is None:
+        return "—"
+    if g is None:
+        return "no error bar (counts as 0)" if c.error is None else "error bar: not from a mesh family"
+    values = ", ".join(f"{v:.4g}" for v in g.values)
+    if g.bound:
+        return f"no error bar: {g.reason} (values {values}, fine to coarse)"
+    if g.asymptotic:
+        return (f"order {g.order:.2g} (three meshes, r = {g.ratios[0]:.3g}; GCI, safety 1.25; extrapolated "
+                f"{g.extrapolated:.4g}; values {values})")
+    return f"{g.reason}: Roache's conservative error (safety 3 at the formal order; values {values})"
+
+
 def cells(c: Claim) -> dict[str, str]:
     """The texts of one claim's row."""
-    if c.paper is None:
-        ours = "; ".join(f"{k} {fmt(v)}" for k, v in c.values.items())
-    else:
-        ours = fmt(c.ours, c.units)
-    error = "not estimated" if c.error is None else f"± {c.error:.2g}"
-    if c.paper is None:
-        error = "—"
     note = "; ".join([*(f"FAILED {case}: {e}" for case, e in c.failed.items()), *c.notes])
     paper = c.paper_text + ("" if c.paper is None or c.precision == 0 else f" (± {c.precision:g})")
-    return {"figure": c.figure, "claim": c.statement, "paper": paper, "ours": ours, "error bar": error,
-            "verdict": c.verdict, "note": note}
+    return {"figure": c.figure, "claim": c.statement, "paper": paper, "ours ± error": ours_with_error(c),
+            "order": convergence(c), "verdict": c.verdict, "note": note}
 
 
-COLUMNS = ("figure", "claim", "paper", "ours", "error bar", "verdict", "note")
+COLUMNS = ("figure", "claim", "paper", "ours ± error", "order", "verdict", "note")
 
 
 def summary(found: list[Claim]) -> str:
@@ -121,7 +145,9 @@ def write(d) -> tuple[Path, dict]:
     prov = provenance()
     quick = any(getattr(r, "quick", False) for r in results.values())
     header = (f"fibrousx {prov['fibrousx']}, DOLFINx {prov.get('dolfinx', '?')}, {prov['time']}"
-              + (" — quick meshes and coarse grids (`--quick`)" if quick else " — full resolution"))
+              + (" — quick meshes and coarse grids (`--quick`)" if quick else " — full resolution")
+              + f". {ERROR_BARS} {'the quick meshes (a coarser family than the full runs)' if quick else 'the full meshes'}"
+              " as the finest.")
     atomic_write_text(d / "report.md", _markdown(d, header, found, results))
     atomic_write_text(d / "report.html", _html(d, header, found, results))
     failed = {f"{study}: {case}": e for study, r in results.items() for case, e in r.failed.items()}

@@ -167,8 +167,9 @@ def value(x) -> Value:
 
 
 #: The format of study results this fibrousx writes and reads; format 1 was
-#: the untyped results.json of the studies before (no "format" key).
-FORMAT = 2
+#: the untyped results.json of the studies before (no "format" key), format
+#: 2 had no error bars from mesh families (:mod:`fibrousx.gridconvergence`).
+FORMAT = 3
 
 
 class ResultsFormatError(UserError):

@@ -102,5 +102,5 @@ def test_an_old_results_folder_is_refused_in_one_sentence(tmp_path):
     with pytest.raises(ResultsFormatError, match="results.npz: cannot be read"):
         studies.load("fig2", tmp_path / "fig2")
     np.savez(tmp_path / "fig2" / "results.npz")
-    with pytest.raises(ResultsFormatError, match="not fig2 results of format 2 \\(Result: missing L_over_R"):
+    with pytest.raises(ResultsFormatError, match=f"not fig2 results of format {FORMAT} \\(Result: missing L_over_R"):
         studies.load("fig2", tmp_path / "fig2")

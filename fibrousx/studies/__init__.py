@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from fibrousx import gridconvergence
 from fibrousx.results import Failed, StudyResult, read_status
 
 HERE = Path(__file__).parent
@@ -80,18 +81,47 @@ def solve(study: dict, out, extract: Callable | None = None, select: Callable[[d
     """Run the cases of ``study`` (those whose overrides ``select`` accepts)
     in this process, each in ``out/<case>``, keeping ``extract(problem)`` of
     each converged state."""
+    return {name: solve_case(name, entry, overrides, d, Path(out) / name, extract, fields)
+            for name, entry, overrides, d in cases(study) if select is None or select(overrides)}
+
+
+def solve_case(name: str, entry: str, overrides: dict, d: dict, out, extract: Callable | None = None,
+               fields=False) -> Solved:
+    """Run the case dict ``d`` in this process in ``out``, keeping
+    ``extract(problem)`` of its converged state."""
     from fibrousx.case import Case
     from fibrousx.run import run as run_case
 
-    solved = {}
-    for name, entry, overrides, d in cases(study):
-        if select is not None and not select(overrides):
-            continue
-        kept: list = []
-        hook = (lambda problem, results, kept=kept: kept.append(extract(problem))) if extract else None
-        res = run_case(Case.from_dict(d), Path(out) / name, fields=fields, quiet=True, on_converged=hook)
-        solved[name] = Solved(name, entry, overrides, d, res, kept[0] if kept else None)
-    return solved
+    kept: list = []
+    hook = (lambda problem, results: kept.append(extract(problem))) if extract else None
+    res = run_case(Case.from_dict(d), Path(out), fields=fields, quiet=True, on_converged=hook)
+    return Solved(name, entry, overrides, d, res, kept[0] if kept else None)
+
+
+def mesh_family(solved: Solved, out, measure: Callable[[Solved], dict], band, factors=gridconvergence.FACTORS,
+                formal=gridconvergence.LEVEL_SET_FORMAL) -> dict | Failed:
+    """The error bars of the numbers ``measure`` takes from a converged case
+    (name → value or censored value), the observed orders in ``band``
+    called asymptotic: ``solved`` is the finest member of its
+    mesh family (factor 1; :mod:`fibrousx.gridconvergence`), the coarser ones
+    are solved in ``out/<case>/x<factor>``.  Returns name →
+    :class:`GridConvergence`, or the :class:`Failed` member."""
+    factors = gridconvergence.family(factors)
+    if factors[0] != 1.0 or not solved.converged:
+        raise ValueError(f"{solved.name}: a mesh family is estimated from its converged finest member (factor 1)")
+    members = [solved]
+    for f in factors[1:]:
+        member = solve_case(solved.name, solved.entry, solved.overrides, gridconvergence.scaled_case(solved.case, f),
+                            Path(out) / solved.name / f"x{f:.4g}")
+        if not member.converged:
+            return Failed(f"{solved.name} (mesh family, size × {f:.3g})", member.failure.error)
+        members.append(member)
+    return gridconvergence.records([measure(m) for m in members], factors, band, formal)
+
+
+def error_bar(bars: dict | Failed, name: str):
+    """The record ``name`` of :func:`mesh_family`'s answer (its failure if a member failed)."""
+    return bars if isinstance(bars, Failed) else bars[name]
 
 
 def sweep_cases(study: dict, out, done: dict[str, Solved] | None = None) -> dict[str, Solved]:

@@ -20,13 +20,16 @@ from pathlib import Path
 import numpy as np
 
 from fibrousx import plotting
-from fibrousx.results import Failed, StudyResult, Value, censored, value
-from fibrousx.studies import failures, solve, study_file
+from fibrousx.gridconvergence import DISPLACEMENT_LEVEL_SET_BAND, GridConvergence
+from fibrousx.results import Censored, Failed, StudyResult, Value, censored, value
+from fibrousx.studies import Solved, error_bar, failures, mesh_family, solve, study_file
 
 log = logging.getLogger(__name__)
 
 #: distances (in R) at which u/u0 is reported
 AT = (2, 5, 10, 20, 50)
+#: the cases whose decay to 1 % is a claim: estimated on three meshes of one family
+HEADLINE = ("fibrous_m0",)
 #: the cases drawn as contours (c–f) and rendered with pyvista (f)
 CONTOURS = ("linear", "neo-Hookean", "fibrous_m0", "fibrous_m30")
 RENDERED = "fibrous_m30"
@@ -66,13 +69,18 @@ def radial_displacement_field(problem, centre=(0.0, 0.0), u0=None, radial_only=F
 
 
 def decay_range(X, u, level) -> Value:
-    """Largest X/R where u/u0 still exceeds ``level``; censored (``> X[-1]``)
-    where the profile stays above ``level`` out to the boundary."""
-    u = np.asarray(u)
+    """Largest X/R where u/u0 still reaches ``level``, interpolated linearly
+    between the profile's samples at its last crossing (a sample's X would
+    move in steps of the sample spacing under refinement); censored
+    (``> X[-1]``) where the profile stays above ``level`` out to the boundary."""
+    X, u = np.asarray(X, float), np.asarray(u, float)
     if u[-1] >= level:
         return value(censored(X[-1]))
     above = np.flatnonzero(u >= level)
-    return float(X[above[-1]]) if len(above) else float(X[0])
+    if not len(above):
+        return float(X[0])
+    i = above[-1]
+    return float(np.interp(level, [u[i + 1], u[i]], [X[i + 1], X[i]]))
 
 
 @dataclasses.dataclass
@@ -94,6 +102,7 @@ class Case:
     dofs: int
     seconds: float
     field: Field | None
+    range_1_percent_error: GridConvergence | Failed | None = None  # on the case's mesh family (HEADLINE cases)
 
     @property
     def label(self) -> str:
@@ -111,6 +120,16 @@ class Result(StudyResult):
     contraction: float
     cases: dict[str, Case | Failed]
     failed: dict[str, str]
+
+
+def raw(x: Value):
+    """A measure as a case's results.json holds it (a bound as ``{"bound", "value"}``)."""
+    return censored(x.value, x.bound) if isinstance(x, Censored) else x
+
+
+def decay_to_1_percent(s: Solved) -> dict:
+    prof = s.measures["profile_r"]
+    return {"range_1_percent": raw(decay_range(prof["X_over_R"], prof["u_over_u0"], 0.01))}
 
 
 def compute(out, quick=False) -> Result:
@@ -131,6 +150,9 @@ def compute(out, quick=False) -> Result:
             force_X_over_R=np.asarray(force["X_over_R"]), F_over_F0=np.asarray(force["F_over_F0"]),
             u_over_u0_at={f"{x:g}R": float(np.interp(x, X, u)) for x in AT},
             range_10_percent=decay_range(X, u, 0.1), range_1_percent=decay_range(X, u, 0.01),
+            range_1_percent_error=error_bar(mesh_family(s, Path(out) / "mesh_family", decay_to_1_percent,
+                                                        DISPLACEMENT_LEVEL_SET_BAND), "range_1_percent")
+            if name in HEADLINE else None,
             newton_iterations=s.results["newton_iterations"], dofs=s.results["dofs"], seconds=s.results["seconds"],
             field=s.extracted if name in CONTOURS else None)
     return Result(quick=quick, L_over_R=study["base"]["geometry"]["L"], contraction=contraction, cases=cases,

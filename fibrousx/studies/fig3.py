@@ -23,8 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from fibrousx import compat, measures
+from fibrousx.gridconvergence import STRETCH_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, value
-from fibrousx.studies import Solved, failures, near, solve, study_file, sweep_cases
+from fibrousx.studies import Solved, error_bar, failures, mesh_family, near, solve, study_file, sweep_cases
 
 #: (α, β) of the panels a–d
 CORNERS = ((0.0, 0.0), (0.0, 1.0), (2 / 3, 0.0), (2 / 3, 1.0))
@@ -55,6 +56,7 @@ class Panel:
     lambda_c: float
     X_t: Value
     field: AlignedField | None
+    X_t_error: GridConvergence | Failed | None = None  # on the case's mesh family, where estimated
 
 
 @dataclasses.dataclass
@@ -112,12 +114,18 @@ class Result(StudyResult):
     X_t_bounded: np.ndarray         # (α, β); True where X_t is a lower bound (the region reaches the boundary)
     X_t_min: Value
     X_t_max: Value
+    X_t_min_error: GridConvergence | Failed | None   # on the mesh family of the case of X_t_min
+    X_t_max_error: GridConvergence | Failed | None
     contraction: dict[str, Reach]   # Fig. 3f, by the corner's title
     failed: dict[str, str]
 
 
 def _title(alpha, beta):
     return f"α = {alpha:.2g}, β = {beta:g}"
+
+
+def X_t(s: Solved) -> dict:
+    return {"X_t": s.measures["X_t_over_R"]}
 
 
 def compute(out, quick=False) -> Result:
@@ -133,12 +141,24 @@ def compute(out, quick=False) -> Result:
     alpha, beta = (np.array(phase["grid"][k]) for k in ("geometry.alpha", "loading.beta"))
     table = np.full((len(alpha), len(beta)), np.nan)
     bounded = np.zeros(table.shape, dtype=bool)
+    at: dict[tuple[int, int], str] = {}
     for s in done.values():
         if s.converged:
             i = int(np.argmin(np.abs(alpha - s.overrides["geometry.alpha"])))
             j = int(np.argmin(np.abs(beta - s.overrides["loading.beta"])))
             x = value(s.measures["X_t_over_R"])
-            table[i, j], bounded[i, j] = lower(x), isinstance(x, Censored)
+            table[i, j], bounded[i, j], at[i, j] = lower(x), isinstance(x, Censored), s.name
+    families: dict[str, dict | Failed] = {}
+
+    def bar(name):
+        """X_t's error bar on the mesh family of case ``name`` (each family solved once)."""
+        if name not in families:
+            families[name] = mesh_family(done[name], out / "mesh_family", X_t, STRETCH_LEVEL_SET_BAND)
+        return error_bar(families[name], "X_t")
+
+    for name, p in corners.items():
+        if done[name].converged:
+            corners[name] = dataclasses.replace(p, X_t_error=bar(name))
     curves_study = study_file("fig3f", quick)
     curves = sweep_cases(curves_study, out / "fig3f")
     contraction = {}
@@ -149,13 +169,18 @@ def compute(out, quick=False) -> Result:
             contraction[_title(a, b)] = reach(group)
     finite = np.isfinite(table)
     failed = {**failures(done), **{f"fig3f/{k}": v for k, v in failures(curves).items()}}
-    X_t_min: Value = float(table[finite].min()) if finite.any() else None
+    X_t_min: Value = None
     X_t_max: Value = None
+    X_t_min_error = X_t_max_error = None
     if finite.any():
-        k = np.unravel_index(np.argmax(np.where(finite, table, -np.inf)), table.shape)
-        X_t_max = Censored(">", float(table[k])) if bounded[k] else float(table[k])
+        lo = np.unravel_index(np.argmin(np.where(finite, table, np.inf)), table.shape)
+        hi = np.unravel_index(np.argmax(np.where(finite, table, -np.inf)), table.shape)
+        X_t_min = Censored(">", float(table[lo])) if bounded[lo] else float(table[lo])
+        X_t_max = Censored(">", float(table[hi])) if bounded[hi] else float(table[hi])
+        X_t_min_error, X_t_max_error = bar(at[lo]), bar(at[hi])
     return Result(quick=quick, corners=corners, alpha=alpha, beta=beta, X_t=table, X_t_bounded=bounded,
-                  X_t_min=X_t_min, X_t_max=X_t_max, contraction=contraction, failed=failed)
+                  X_t_min=X_t_min, X_t_max=X_t_max, X_t_min_error=X_t_min_error, X_t_max_error=X_t_max_error,
+                  contraction=contraction, failed=failed)
 
 
 def plot_panels(path, panels: dict[str, Panel], extent=20.0):

@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from fibrousx import plotting
+from fibrousx.gridconvergence import DISPLACEMENT_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, value
-from fibrousx.studies import failures, near, solve, study_file, sweep_cases
+from fibrousx.studies import Solved, error_bar, failures, mesh_family, near, solve, study_file, sweep_cases
 from fibrousx.studies.fig2 import Field, radial_displacement_field
 
 
@@ -61,8 +62,16 @@ class Result(StudyResult):
     H_over_R: list[float]
     X_c: dict[str, list[Value]]       # by material, over H_over_R
     X_c_largest: dict[str, Value]     # by material, over the thicknesses
+    #: X_c's error bars on the mesh families of the thinnest gel and of the largest X_c, by material
+    #: (over H_over_R: None where not estimated)
+    X_c_error: dict[str, list[GridConvergence | Failed | None]]
+    X_c_largest_error: dict[str, GridConvergence | Failed | None]
     gels: dict[str, Gel | Failed]     # by case
     failed: dict[str, str]
+
+
+def X_c(s: Solved) -> dict:
+    return {"X_c": s.measures["X_c_over_R"]}
 
 
 def compute(out, quick=False) -> Result:
@@ -79,7 +88,9 @@ def compute(out, quick=False) -> Result:
     done = sweep_cases(s, out / "cases", edges)
     gels: dict[str, Gel | Failed] = {}
     Xc: dict[str, list[Value]] = {e["name"]: [] for e in s["cases"]}
+    names: dict[str, list[str]] = {e["name"]: [] for e in s["cases"]}
     for name, c in done.items():
+        names[c.entry].append(name)
         if not c.converged:
             gels[name] = c.failure
             Xc[c.entry].append(c.failure)
@@ -88,8 +99,17 @@ def compute(out, quick=False) -> Result:
         Xc[c.entry].append(value(c.measures["X_c_over_R"]))
         gels[name] = Gel(c.entry, c.overrides["geometry.H"], Xc[c.entry][-1], np.asarray(prof["X_over_R"]),
                          np.asarray(prof["u_over_u0"]), c.extracted)
-    return Result(quick=quick, H_over_R=list(H), X_c=Xc, X_c_largest={k: largest(v) for k, v in Xc.items()},
-                  gels=gels, failed=failures(done))
+    X_c_largest = {k: largest(v) for k, v in Xc.items()}
+    errors: dict[str, list[GridConvergence | Failed | None]] = {k: [None] * len(v) for k, v in Xc.items()}
+    for material, values in Xc.items():
+        best = [i for i, v in enumerate(values) if v is X_c_largest[material]]
+        for i in {0, *best[:1]}:
+            if done[names[material][i]].converged:
+                errors[material][i] = error_bar(mesh_family(done[names[material][i]], out / "mesh_family", X_c,
+                                                               DISPLACEMENT_LEVEL_SET_BAND), "X_c")
+    return Result(quick=quick, H_over_R=list(H), X_c=Xc, X_c_largest=X_c_largest, X_c_error=errors,
+                  X_c_largest_error={k: next((errors[k][i] for i, v in enumerate(Xc[k]) if v is X_c_largest[k]), None)
+                                     for k in Xc}, gels=gels, failed=failures(done))
 
 
 COLOURS = {"linear": "k", "neo-Hookean": "b", "fibrous": "r"}
