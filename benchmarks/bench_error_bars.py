@@ -31,11 +31,13 @@ from fibrousx.problem import CellProblem
 from fibrousx.studies import fig3, fig5
 
 #: Formal orders (README "Why these orders"): u about 2 (P2 across the
-#: unresolved fibre transition layer), X_t and X_c, level sets of a gradient
-#: that jumps between elements, 1; the observed orders called asymptotic.
+#: unresolved fibre transition layer); X_t and X_c, level sets, 1 with the
+#: bands the studies use (:mod:`fibrousx.gridconvergence`); the observed
+#: orders called asymptotic.
 FORMAL = {"u_over_u0_3R": 2.0}
-BANDS = {"u_over_u0_3R": (1.0, 3.0)}
-LEVEL_SET = (1.0, (0.5, 2.0))
+BANDS = {"u_over_u0_3R": (1.0, 3.0), "X_c (today)": gridconvergence.DISPLACEMENT_LEVEL_SET_BAND,
+         "X_c root-found": gridconvergence.DISPLACEMENT_LEVEL_SET_BAND}
+LEVEL_SET = (gridconvergence.LEVEL_SET_FORMAL, gridconvergence.STRETCH_LEVEL_SET_BAND)
 
 
 class ByName(dict):

@@ -76,8 +76,10 @@ class GridConvergence:
     estimate of |value − exact| (GCI, absolute), ``extrapolated`` the
     Richardson value (nan unless ``asymptotic``), ``reason`` why not
     (empty if asymptotic); the ``values`` fine to coarse, the ``ratios``
-    (r21, r32) and the ``band`` of orders accepted.  ``bound`` is ">" when
-    the measure is censored (known only to exceed ``value``) on some mesh."""
+    (r21, r32), the ``band`` of orders accepted and the ``formal`` order
+    Roache's error of a sequence not in the asymptotic range uses.  ``bound``
+    is ">" when the measure is censored (known only to exceed ``value``) on
+    some mesh."""
 
     value: float
     order: float
@@ -88,6 +90,7 @@ class GridConvergence:
     values: tuple[float, ...] = ()
     ratios: tuple[float, ...] = ()
     band: tuple[float, ...] = BAND
+    formal: float = math.nan
     bound: str | None = None
 
     def to_dict(self) -> dict:
@@ -151,7 +154,9 @@ def estimate(values, ratios, band=BAND, formal=None) -> GridConvergence:
     if not (r21 > 1 and r32 > 1):
         raise ValueError(f"refinement ratios must exceed 1 (fine to coarse), got r21 = {r21:g}, r32 = {r32:g}")
     lo, hi = band
-    common: dict[str, Any] = {"values": (phi1, phi2, phi3), "ratios": (r21, r32), "band": (lo, hi)}
+    formal = formal or lo
+    common: dict[str, Any] = {"values": (phi1, phi2, phi3), "ratios": (r21, r32), "band": (lo, hi),
+                              "formal": formal}
     e21, e32 = phi2 - phi1, phi3 - phi2
     if e21 == 0 and e32 == 0:
         return GridConvergence(phi1, math.nan, 0.0, False, "not in the asymptotic range: equal values on three "
@@ -160,7 +165,7 @@ def estimate(values, ratios, band=BAND, formal=None) -> GridConvergence:
     if not reason and not lo <= p <= hi:
         reason = f"observed order {p:.3g} outside [{lo:g}, {hi:g}]"
     if reason:
-        error = SAFETY_UNVERIFIED * max(abs(e21), abs(e32)) / (r21 ** (formal or lo) - 1)
+        error = SAFETY_UNVERIFIED * max(abs(e21), abs(e32)) / (r21**formal - 1)
         return GridConvergence(phi1, p, error, False, f"not in the asymptotic range: {reason}", **common)
     rp = r21**p
     return GridConvergence(phi1, p, SAFETY * abs(e21) / (rp - 1), True, "", (rp * phi1 - phi2) / (rp - 1), **common)

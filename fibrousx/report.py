@@ -18,6 +18,7 @@ from pathlib import Path
 from fibrousx import studies
 from fibrousx.claims import DIFFERS, NOT_COMPARABLE, REPRODUCED, Claim, claims
 from fibrousx.errors import UserError
+from fibrousx.gridconvergence import SAFETY, SAFETY_UNVERIFIED
 from fibrousx.results import Censored, Failed, atomic_write_text, provenance
 
 TITLE = "fibrousx reproduction of Wang et al. (Biophys. J. 2014)"
@@ -66,13 +67,13 @@ def convergence(c: Claim) -> str:
         return "—"
     if g is None:
         return "no error bar (counts as 0)" if c.error is None else "error bar: not from a mesh family"
-    values = ", ".join(f"{v:.4g}" for v in g.values)
+    values = f"values {', '.join(f'{v:.4g}' for v in g.values)} (fine to coarse, r = {g.ratios[0]:.3g})"
     if g.bound:
-        return f"no error bar: {g.reason} (values {values}, fine to coarse)"
+        return f"no error bar: {g.reason}; {values}"
     if g.asymptotic:
-        return (f"order {g.order:.2g} (three meshes, r = {g.ratios[0]:.3g}; GCI, safety 1.25; extrapolated "
-                f"{g.extrapolated:.4g}; values {values})")
-    return f"{g.reason}: Roache's conservative error (safety 3 at the formal order; values {values})"
+        return f"order {g.order:.2g}; error: GCI (safety {SAFETY:g}); extrapolated {g.extrapolated:.4g}; {values}"
+    return (f"{g.reason}; error: Roache's conservative one (safety {SAFETY_UNVERIFIED:g} at the formal order "
+            f"{g.formal:g}); {values}")
 
 
 def cells(c: Claim) -> dict[str, str]:
@@ -144,10 +145,10 @@ def write(d) -> tuple[Path, dict]:
     found = claims(results)
     prov = provenance()
     quick = any(getattr(r, "quick", False) for r in results.values())
+    finest = "the quick meshes (a coarser family than the full runs')" if quick else "the full meshes"
     header = (f"fibrousx {prov['fibrousx']}, DOLFINx {prov.get('dolfinx', '?')}, {prov['time']}"
               + (" — quick meshes and coarse grids (`--quick`)" if quick else " — full resolution")
-              + f". {ERROR_BARS} {'the quick meshes (a coarser family than the full runs)' if quick else 'the full meshes'}"
-              " as the finest.")
+              + f". {ERROR_BARS} {finest} as the finest.")
     atomic_write_text(d / "report.md", _markdown(d, header, found, results))
     atomic_write_text(d / "report.html", _html(d, header, found, results))
     failed = {f"{study}: {case}": e for study, r in results.items() for case, e in r.failed.items()}

@@ -67,7 +67,7 @@ def test_a_claim_is_reproduced_within_its_error_bar_and_differs_just_outside():
     assert judged(-1.001 * tol).verdict == DIFFERS
     no_bar = judged(0.999 * tol, bar=False)
     assert no_bar.verdict == DIFFERS and no_bar.error is None and no_bar.convergence is None
-    assert "order 2 " in report.cells(inside)["order"] and report.cells(no_bar)["order"].startswith("no error bar")
+    assert report.cells(inside)["order"].startswith("order 2; error: GCI") and report.cells(no_bar)["order"].startswith("no error bar")
 
 
 def test_a_sequence_not_in_the_asymptotic_range_gets_roaches_error_and_says_so():
@@ -159,7 +159,11 @@ def test_a_real_family_of_a_sphere_gives_the_order_of_u_at_3R(tmp_path):
     m = 30), box L = 10R with rollers, P2; the family h_cell, growth, h_max
     = (0.1, 0.2, 2) × (1, √2, 2) through the studies' runner
     (:func:`fibrousx.studies.mesh_family`); u/u0 at 3R on the profile.
-    Measured: see the assertion's comment."""
+    Measured: values 0.510543, 0.510721, 0.511008 (fine to coarse), observed
+    order 1.38 (asserted in [1.1, 1.7]: below P2's 3 for u, the fibres'
+    switch at λc = 1.02 is a kink the coarse meshes do not resolve),
+    extrapolate 0.510252, GCI 3.6e-4 (asserted < 1e-3); 6 s for the three
+    solves."""
     from fibrousx import studies
 
     d = {"name": "sphere", "geometry": {"type": "AxisymmetricCell", "a": 1.0, "b": 1.0, "L": 10.0, "h_cell": 0.1,
@@ -176,4 +180,6 @@ def test_a_real_family_of_a_sphere_gives_the_order_of_u_at_3R(tmp_path):
     rec = studies.mesh_family(finest, tmp_path / "family", u_at_3R, band=(1.0, 4.0))["u"]
     print(rec)
     assert (tmp_path / "family" / "sphere" / "x2" / "results.json").exists()
-    assert rec.asymptotic and 1.0 < rec.order < 4.0
+    assert rec.asymptotic and 1.1 < rec.order < 1.7  # measured 1.38
+    assert rec.error < 1e-3  # measured 3.6e-4
+    assert rec.values[0] < rec.values[1] < rec.values[2] and rec.extrapolated < rec.value  # monotone, from above
