@@ -23,7 +23,10 @@ fit's standard error, a histogram's half bin) are plain numbers.
                           else not comparable (a bound cannot confirm a value);
 - ours "> v", paper "> P": reproduced if v ≥ P − tol, else not comparable;
 - a qualitative claim (``expect``, a condition on named values of ours):
-  reproduced if it holds, differs if not;
+  reproduced if it holds, differs if not; where values carry error bars
+  (``errors``, by name) the condition is judged at the values and at every
+  corner of the box value ± error bar: reproduced if it holds at all of
+  them, differs if at none, not comparable if the error bars straddle it;
 - our error bar larger than our value itself (a parameter the data do not
   identify): not comparable;
 - a value missing, NaN or from a failed case: not comparable.
@@ -33,6 +36,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import itertools
 import math
 import operator
 import tomllib
@@ -69,6 +73,7 @@ class Claim:
     error: float | None             # our error bar (None: not estimated; the policy uses 0)
     convergence: GridConvergence | None  # the mesh family's record the error bar comes from (None: another kind)
     values: dict[str, Value]        # named values of a qualitative claim (or context of a numeric one)
+    value_errors: dict[str, GridConvergence | float]  # error bars of those values, where estimated
     verdict: str
     notes: tuple[str, ...]          # the notes whose conditions hold for these numbers
     failed: dict[str, str]          # failed cases feeding the claim: {case: error}
@@ -207,6 +212,26 @@ def _say(text: str, names: dict) -> str:
                           if isinstance(v, float | Censored)})
 
 
+def _error(bar) -> float | None:
+    """The error bar a record or a number gives (None: none, NaN, a failure)."""
+    error = bar.error if isinstance(bar, GridConvergence) else bar
+    return error if isinstance(error, float) and math.isfinite(error) else None
+
+
+def judge(expect: str, values: dict, errors: dict) -> str:
+    """The verdict of a qualitative claim: ``expect`` at ``values`` and at
+    every corner of the box ``values`` ± ``errors`` (name → error bar;
+    values without one, and bounds, stay as they are)."""
+    spans = {k: e for k, e in errors.items() if e is not None and isinstance(values.get(k), float)}
+    corners = [{**values, **{k: values[k] + sign * spans[k] for k, sign in zip(spans, signs)}}
+               for signs in itertools.product((-1.0, 1.0), repeat=len(spans))]
+    try:
+        held = {condition(expect, v) for v in [values, *corners]}
+    except _Missing:
+        return NOT_COMPARABLE
+    return REPRODUCED if held == {True} else DIFFERS if held == {False} else NOT_COMPARABLE
+
+
 def evaluate(entry: dict, results: dict) -> Claim:
     """The claim of one entry of the claims table against ``results``
     ({study: typed result}; a study not run is missing)."""
@@ -215,16 +240,13 @@ def evaluate(entry: dict, results: dict) -> Claim:
     ours = _at(results, study, entry["ours"]) if "ours" in entry else None
     bar = _at(results, study, entry["error"]) if "error" in entry else None
     convergence = bar if isinstance(bar, GridConvergence) else None
-    error = convergence.error if convergence is not None else bar
-    error = error if isinstance(error, float) and math.isfinite(error) else None
+    error = _error(bar)
+    bars = {name: _at(results, study, path) for name, path in entry.get("errors", {}).items()}
     paper = entry.get("paper")
     paper = None if paper is None else float(paper)
     precision = float(entry.get("precision", 0.0))
     if "expect" in entry:
-        try:
-            judged = REPRODUCED if condition(entry["expect"], values) else DIFFERS
-        except _Missing:
-            judged = NOT_COMPARABLE
+        judged = judge(entry["expect"], values, {k: _error(b) for k, b in bars.items()})
     else:
         judged = verdict(ours, paper, precision, error, entry.get("paper_bound"))
     names = {**values, "ours": ours, "paper": paper, "error": error or 0.0, "precision": precision}
@@ -238,11 +260,12 @@ def evaluate(entry: dict, results: dict) -> Claim:
     return Claim(study=study, figure=entry["figure"], statement=entry["statement"], paper=paper,
                  paper_text=entry["paper_text"], precision=precision, paper_bound=entry.get("paper_bound"),
                  units=entry.get("units", ""), ours=ours, error=error, convergence=convergence, values=values,
-                 verdict=judged, notes=tuple(notes), failed=_failed([ours, bar, *values.values()]))
+                 value_errors={k: b for k, b in bars.items() if isinstance(b, GridConvergence | float)},
+                 verdict=judged, notes=tuple(notes), failed=_failed([ours, bar, *values.values(), *bars.values()]))
 
 
 ENTRY_KEYS = {"study", "figure", "statement", "paper", "paper_text", "precision", "paper_bound", "units", "ours",
-              "error", "values", "expect", "note"}
+              "error", "values", "errors", "expect", "note"}
 
 
 def table(path=CLAIMS_FILE) -> list[dict]:
@@ -262,6 +285,9 @@ def table(path=CLAIMS_FILE) -> list[dict]:
             raise ClaimError(f"{where}: give either ours (a numeric claim) or expect (a qualitative one)")
         if "ours" in e and not isinstance(e.get("paper"), int | float):
             raise ClaimError(f"{where}: a numeric claim needs the paper's value (paper)")
+        if set(e.get("errors", {})) - set(e.get("values", {})):
+            raise ClaimError(f"{where}: errors name values the claim does not have: "
+                             f"{', '.join(sorted(set(e['errors']) - set(e.get('values', {}))))}")
         if e.get("paper_bound") not in (None, ">"):
             raise ClaimError(f"{where}: paper_bound must be \">\"")
         for note in e.get("note", []):

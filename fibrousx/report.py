@@ -18,7 +18,7 @@ from pathlib import Path
 from fibrousx import studies
 from fibrousx.claims import DIFFERS, NOT_COMPARABLE, REPRODUCED, Claim, claims
 from fibrousx.errors import UserError
-from fibrousx.gridconvergence import SAFETY, SAFETY_UNVERIFIED
+from fibrousx.gridconvergence import SAFETY, SAFETY_UNVERIFIED, GridConvergence
 from fibrousx.results import Censored, Failed, atomic_write_text, provenance
 
 TITLE = "fibrousx reproduction of Wang et al. (Biophys. J. 2014)"
@@ -52,11 +52,25 @@ def ours_with_error(c: Claim) -> str:
     """Our value ± our error bar ("± 0 (not estimated)" where there is none
     but the policy counts 0)."""
     if c.paper is None:
-        return "; ".join(f"{k} {fmt(v)}" for k, v in c.values.items())
-    if c.error is None or isinstance(c.ours, Censored | Failed) or c.ours is None:
-        return fmt(c.ours, c.units)
-    units = f" {c.units}" if c.units else ""
-    return f"{fmt(c.ours)} ± {c.error:.2g}{units}"
+        return "; ".join(f"{k} {with_error(v, c.value_errors.get(k))}" for k, v in c.values.items())
+    return with_error(c.ours, c.error, c.units)
+
+
+def with_error(x, bar, units="") -> str:
+    """``x`` ± its error bar (a record's or a number; none for a bound or a failure)."""
+    error = bar.error if isinstance(bar, GridConvergence) else bar
+    if not isinstance(x, float) or not isinstance(error, float) or not math.isfinite(error):
+        return fmt(x, units)
+    return f"{fmt(x)} ± {error:.2g}" + (f" {units}" if units else "")
+
+
+def brief(g) -> str:
+    """A value's error bar in a qualitative claim's row, in a few words."""
+    if not isinstance(g, GridConvergence):
+        return "not from a mesh family"
+    if g.bound:
+        return "censored, no error bar"
+    return f"order {g.order:.2g} (GCI)" if g.asymptotic else "not asymptotic (Roache)"
 
 
 def convergence(c: Claim) -> str:
@@ -64,7 +78,7 @@ def convergence(c: Claim) -> str:
     or why it has none, or another kind of error bar, or none."""
     g = c.convergence
     if c.paper is None:
-        return "—"
+        return "; ".join(f"{k}: {brief(b)}" for k, b in c.value_errors.items()) or "—"
     if g is None:
         return "no error bar (counts as 0)" if c.error is None else "error bar: not from a mesh family"
     values = f"values {', '.join(f'{v:.4g}' for v in g.values)} (fine to coarse, r = {g.ratios[0]:.3g})"

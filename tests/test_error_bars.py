@@ -183,3 +183,31 @@ def test_a_real_family_of_a_sphere_gives_the_order_of_u_at_3R(tmp_path):
     assert rec.asymptotic and 1.1 < rec.order < 1.7  # measured 1.38
     assert rec.error < 1e-3  # measured 3.6e-4
     assert rec.values[0] < rec.values[1] < rec.values[2] and rec.extrapolated < rec.value  # monotone, from above
+
+
+def test_a_qualitative_claim_is_judged_at_the_corners_of_its_error_bars(tmp_path):
+    """"b > a" with a = 1.0 and b = 1.3: error bars 0.1 each keep it at every
+    corner (reproduced); 0.2 each let it fail at a + 0.2, b − 0.2 (not
+    comparable); with b = 0.5 it fails at every corner (differs).  A bound
+    keeps its value; a failed family gives no error bar."""
+    entry = {"study": "toy", "figure": "9", "statement": "b beats a", "paper_text": "qualitative",
+             "values": {"a": "a/X", "b": "b/X"}, "errors": {"a": "a/X_error", "b": "b/X_error"},
+             "expect": "b > a"}
+
+    def judged(a, b, ea, eb):
+        bar = lambda x, e: record([x, x + e / 1.25 * (2 - 1), x + 3 * e / 1.25]) if e else None  # noqa: E731
+        return claims.evaluate(entry, {"toy": {"a": Toy(a, bar(a, ea)), "b": Toy(b, bar(b, eb))}})
+
+    assert record([1.0, 1.08, 1.24]).error == pytest.approx(0.1, rel=1e-12)  # order 2: GCI 1.25·0.08
+    ok = judged(1.0, 1.3, 0.1, 0.1)
+    assert ok.verdict == REPRODUCED and set(ok.value_errors) == {"a", "b"}
+    assert judged(1.0, 1.3, 0.2, 0.2).verdict == NOT_COMPARABLE
+    assert judged(1.0, 0.5, 0.1, 0.1).verdict == DIFFERS
+    assert judged(1.0, 1.3, None, None).verdict == REPRODUCED
+    row = report.cells(ok)
+    assert row["ours ± error"] == "a 1 ± 0.1; b 1.3 ± 0.1" and row["order"] == "a: order 2 (GCI); b: order 2 (GCI)"
+    bad = tmp_path / "claims.toml"
+    bad.write_text('[[claim]]\nstudy = "fig2"\nfigure = "2a"\nstatement = "s"\npaper_text = "q"\nexpect = "a > 0"\n'
+                   'values = { a = "x" }\nerrors = { c = "y" }\n')
+    with pytest.raises(claims.ClaimError, match="errors name values the claim does not have: c"):
+        claims.table(bad)

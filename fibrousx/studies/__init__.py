@@ -119,9 +119,10 @@ def mesh_family(solved: Solved, out, measure: Callable[[Solved], dict], band, fa
     return gridconvergence.records([measure(m) for m in members], factors, band, formal)
 
 
-def error_bar(bars: dict | Failed, name: str):
-    """The record ``name`` of :func:`mesh_family`'s answer (its failure if a member failed)."""
-    return bars if isinstance(bars, Failed) else bars[name]
+def error_bar(bars: dict | Failed | None, name: str):
+    """The record ``name`` of :func:`mesh_family`'s answer (its failure if a
+    member failed; None where no family was solved)."""
+    return bars if bars is None or isinstance(bars, Failed) else bars[name]
 
 
 def sweep_cases(study: dict, out, done: dict[str, Solved] | None = None) -> dict[str, Solved]:

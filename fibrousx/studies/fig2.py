@@ -28,8 +28,8 @@ log = logging.getLogger(__name__)
 
 #: distances (in R) at which u/u0 is reported
 AT = (2, 5, 10, 20, 50)
-#: the cases whose decay to 1 % is a claim: estimated on three meshes of one family
-HEADLINE = ("fibrous_m0",)
+#: the cases whose decay ranges the claims use (here and in Fig. 7): estimated on three meshes of one family
+HEADLINE = ("linear", "neo-Hookean", "fibrous_m0", "fibrous_m30")
 #: the cases drawn as contours (c–f) and rendered with pyvista (f)
 CONTOURS = ("linear", "neo-Hookean", "fibrous_m0", "fibrous_m30")
 RENDERED = "fibrous_m30"
@@ -102,7 +102,9 @@ class Case:
     dofs: int
     seconds: float
     field: Field | None
-    range_1_percent_error: GridConvergence | Failed | None = None  # on the case's mesh family (HEADLINE cases)
+    #: the decay ranges' error bars on the case's mesh family (the HEADLINE cases; None for the others)
+    range_10_percent_error: GridConvergence | Failed | None = None
+    range_1_percent_error: GridConvergence | Failed | None = None
 
     @property
     def label(self) -> str:
@@ -127,9 +129,10 @@ def raw(x: Value):
     return censored(x.value, x.bound) if isinstance(x, Censored) else x
 
 
-def decay_to_1_percent(s: Solved) -> dict:
-    prof = s.measures["profile_r"]
-    return {"range_1_percent": raw(decay_range(prof["X_over_R"], prof["u_over_u0"], 0.01))}
+def decay_ranges(s: Solved) -> dict:
+    """The decay ranges to 10 % and 1 % of a solved case."""
+    X, u = s.measures["profile_r"]["X_over_R"], s.measures["profile_r"]["u_over_u0"]
+    return {f"range_{level:.0%}".replace("%", "_percent"): raw(decay_range(X, u, level)) for level in (0.1, 0.01)}
 
 
 def compute(out, quick=False) -> Result:
@@ -142,6 +145,8 @@ def compute(out, quick=False) -> Result:
         if not s.converged:
             cases[name] = s.failure
             continue
+        bars = mesh_family(s, Path(out) / "mesh_family", decay_ranges, DISPLACEMENT_LEVEL_SET_BAND) \
+            if name in HEADLINE else None
         prof, force = s.measures["profile_r"], s.measures["force_profile"]
         X, u = np.asarray(prof["X_over_R"]), np.asarray(prof["u_over_u0"])
         mat = s.case["material"]
@@ -150,9 +155,8 @@ def compute(out, quick=False) -> Result:
             force_X_over_R=np.asarray(force["X_over_R"]), F_over_F0=np.asarray(force["F_over_F0"]),
             u_over_u0_at={f"{x:g}R": float(np.interp(x, X, u)) for x in AT},
             range_10_percent=decay_range(X, u, 0.1), range_1_percent=decay_range(X, u, 0.01),
-            range_1_percent_error=error_bar(mesh_family(s, Path(out) / "mesh_family", decay_to_1_percent,
-                                                        DISPLACEMENT_LEVEL_SET_BAND), "range_1_percent")
-            if name in HEADLINE else None,
+            range_10_percent_error=error_bar(bars, "range_10_percent"),
+            range_1_percent_error=error_bar(bars, "range_1_percent"),
             newton_iterations=s.results["newton_iterations"], dofs=s.results["dofs"], seconds=s.results["seconds"],
             field=s.extracted if name in CONTOURS else None)
     return Result(quick=quick, L_over_R=study["base"]["geometry"]["L"], contraction=contraction, cases=cases,

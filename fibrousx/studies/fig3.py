@@ -128,6 +128,25 @@ def X_t(s: Solved) -> dict:
     return {"X_t": s.measures["X_t_over_R"]}
 
 
+def X_t_error_bars(done: dict[str, Solved], out):
+    """name → X_t's error bar on the mesh family of case ``name`` of
+    ``done`` (families solved in ``out/mesh_family``, each once)."""
+    families: dict[str, dict | Failed] = {}
+
+    def bar(name):
+        if name not in families:
+            families[name] = mesh_family(done[name], Path(out) / "mesh_family", X_t, STRETCH_LEVEL_SET_BAND)
+        return error_bar(families[name], "X_t")
+
+    return bar
+
+
+def with_error_bars(panels: dict[str, Panel], done: dict[str, Solved], bar) -> dict[str, Panel]:
+    """The panels (by case) with X_t's error bar where their case converged."""
+    return {name: dataclasses.replace(p, X_t_error=bar(name)) if done[name].converged else p
+            for name, p in panels.items()}
+
+
 def compute(out, quick=False) -> Result:
     out = Path(out)
     phase = study_file("fig3e", quick)
@@ -148,17 +167,8 @@ def compute(out, quick=False) -> Result:
             j = int(np.argmin(np.abs(beta - s.overrides["loading.beta"])))
             x = value(s.measures["X_t_over_R"])
             table[i, j], bounded[i, j], at[i, j] = lower(x), isinstance(x, Censored), s.name
-    families: dict[str, dict | Failed] = {}
-
-    def bar(name):
-        """X_t's error bar on the mesh family of case ``name`` (each family solved once)."""
-        if name not in families:
-            families[name] = mesh_family(done[name], out / "mesh_family", X_t, STRETCH_LEVEL_SET_BAND)
-        return error_bar(families[name], "X_t")
-
-    for name, p in corners.items():
-        if done[name].converged:
-            corners[name] = dataclasses.replace(p, X_t_error=bar(name))
+    bar = X_t_error_bars(done, out)
+    corners = with_error_bars(corners, done, bar)
     curves_study = study_file("fig3f", quick)
     curves = sweep_cases(curves_study, out / "fig3f")
     contraction = {}

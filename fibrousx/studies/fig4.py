@@ -5,7 +5,8 @@ its volume, L = 20R, rollers on all boundaries, in four matrices: the
 reference λc = 1.04, χ = 50, m = 30 and one parameter changed at a time
 (λc = 1.02; χ = 10; m = 0).  (a–d) aligned regions at 55 % (cases of the
 sweep, solved first here to keep their fields); (e) X_t/R against the
-volume contraction.  The cases: the shipped study file ``fig4e.toml``.
+volume contraction.  The cases: the shipped study file ``fig4e.toml``;
+each panel's X_t with its error bar on the case's mesh family.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from pathlib import Path
 
 from fibrousx.results import StudyResult
 from fibrousx.studies import failures, near, study_file, sweep_cases
-from fibrousx.studies.fig3 import Panel, Reach, contour_panels, plot_panels, plot_reach, reach
+from fibrousx.studies.fig3 import (Panel, Reach, X_t_error_bars, contour_panels, plot_panels, plot_reach, reach,
+                                    with_error_bars)
 
 #: the volume contraction of the panels a–d
 PANEL_CONTRACTION = 0.55
@@ -42,6 +44,7 @@ def compute(out, quick=False) -> Result:
                               lambda c: _title(c.entry, c.case))
     done = sweep_cases(s, out / "fig4e")
     entries = [e["name"] for e in s["cases"]]
+    at_panel = with_error_bars(at_panel, done, X_t_error_bars(done, out))
     panels = {done[name].entry: p for name, p in at_panel.items()}
     curves = {e: reach([c for c in done.values() if c.entry == e]) for e in entries}
     return Result(quick=quick, panels=panels, contraction=curves, failed=failures(done))

@@ -62,7 +62,7 @@ class Result(StudyResult):
     H_over_R: list[float]
     X_c: dict[str, list[Value]]       # by material, over H_over_R
     X_c_largest: dict[str, Value]     # by material, over the thicknesses
-    #: X_c's error bars on the mesh families of the thinnest gel and of the largest X_c, by material
+    #: X_c's error bars on the mesh families of the thinnest and thickest gels and of the largest X_c, by material
     #: (over H_over_R: None where not estimated)
     X_c_error: dict[str, list[GridConvergence | Failed | None]]
     X_c_largest_error: dict[str, GridConvergence | Failed | None]
@@ -103,7 +103,7 @@ def compute(out, quick=False) -> Result:
     errors: dict[str, list[GridConvergence | Failed | None]] = {k: [None] * len(v) for k, v in Xc.items()}
     for material, values in Xc.items():
         best = [i for i, v in enumerate(values) if v is X_c_largest[material]]
-        for i in {0, *best[:1]}:
+        for i in sorted({0, len(values) - 1, *best[:1]}):
             if done[names[material][i]].converged:
                 errors[material][i] = error_bar(mesh_family(done[names[material][i]], out / "mesh_family", X_c,
                                                                DISPLACEMENT_LEVEL_SET_BAND), "X_c")

@@ -6,7 +6,8 @@ E_b = 2 kPa, ν = 0.3, with χ defined through C_k1 as in App. D (the cases:
 ``fig7.toml``).  (a) uniaxial tension: the bulk (neo-Hookean) and fibre
 parts of the stress; (b) a sphere contracting by u0 = 0.2R in the Fig. 2
 matrix (L = 100R): contours of u/u(R); (c) the Fig. 5 substrate
-(H = 10/3 R): surface profile.
+(H = 10/3 R): surface profile.  The matrix's decay to 10 % and the
+substrate's X_c carry error bars from their mesh families.
 """
 
 from __future__ import annotations
@@ -17,10 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from fibrousx import curves, plotting, pointwise
+from fibrousx.gridconvergence import DISPLACEMENT_LEVEL_SET_BAND, GridConvergence
 from fibrousx.materials import NeoHookean, PrincipalExponential
-from fibrousx.results import StudyResult, Value, value
-from fibrousx.studies import failures, solve, study_file
-from fibrousx.studies.fig2 import Field, decay_range, radial_displacement_field
+from fibrousx.results import Failed, StudyResult, Value, value
+from fibrousx.studies import error_bar, failures, mesh_family, solve, study_file
+from fibrousx.studies.fig2 import Field, decay_range, decay_ranges, radial_displacement_field
+from fibrousx.studies.fig5 import X_c
 
 #: Fig. 7a's strains: exp(C_k2 (λ² − 1)²) is 2e3 at 6 %
 STRAIN = np.linspace(0, 0.06, 61)
@@ -47,8 +50,10 @@ class Result(StudyResult):
     fibre_share_of_stress_at_5_percent: float
     matrix_u_over_u0_at_10R: Value
     matrix_range_10_percent: Value
+    matrix_range_10_percent_error: GridConvergence | Failed | None  # on the case's mesh family
     matrix_field: Field | None
     substrate_X_c: Value
+    substrate_X_c_error: GridConvergence | Failed | None
     substrate_X_over_R: np.ndarray | None
     substrate_u_over_u0: np.ndarray | None
     failed: dict[str, str]
@@ -65,20 +70,27 @@ def compute(out, quick=False) -> Result:
     matrix, substrate = solved["matrix"], solved["substrate"]
     u10: Value = matrix.failure
     range10: Value = matrix.failure
+    range10_error = Xc_error = None
     if matrix.converged:
         X, u = (np.asarray(matrix.measures["profile_r"][k]) for k in ("X_over_R", "u_over_u0"))
         u10, range10 = float(np.interp(10.0, X, u)), decay_range(X, u, 0.1)
+        range10_error = error_bar(mesh_family(matrix, Path(out) / "mesh_family", decay_ranges,
+                                              DISPLACEMENT_LEVEL_SET_BAND), "range_10_percent")
     Xc: Value = substrate.failure
     sX = su = None
     if substrate.converged:
         Xc = value(substrate.measures["X_c_over_R"])
         sX, su = (np.asarray(substrate.measures["profile_surface"][k]) for k in ("X_over_R", "u_over_u0"))
+        Xc_error = error_bar(mesh_family(substrate, Path(out) / "mesh_family", X_c, DISPLACEMENT_LEVEL_SET_BAND),
+                             "X_c")
     return Result(quick=quick, material=material, strain=STRAIN, total_stress=total, bulk_stress=bulk,
                   fibre_stress=fibre,
                   fibre_share_of_stress_at_5_percent=float(np.interp(0.05, STRAIN, fibre)
                                                            / np.interp(0.05, STRAIN, total)),
-                  matrix_u_over_u0_at_10R=u10, matrix_range_10_percent=range10, matrix_field=matrix.extracted,
-                  substrate_X_c=Xc, substrate_X_over_R=sX, substrate_u_over_u0=su, failed=failures(solved))
+                  matrix_u_over_u0_at_10R=u10, matrix_range_10_percent=range10,
+                  matrix_range_10_percent_error=range10_error, matrix_field=matrix.extracted, substrate_X_c=Xc,
+                  substrate_X_c_error=Xc_error, substrate_X_over_R=sX, substrate_u_over_u0=su,
+                  failed=failures(solved))
 
 
 def plot(result: Result, out) -> None:
