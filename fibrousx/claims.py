@@ -199,11 +199,19 @@ def _failed(values) -> dict[str, str]:
     return {v.failed: v.error for v in values if isinstance(v, Failed)}
 
 
-def _at(results: dict, study: str, path: str) -> Value:
+def _at(results: dict, study: str, path: str) -> Value | GridConvergence:
     """``path`` in the result of ``study``, or in another study's for "study:path"."""
     if ":" in path:
         study, path = path.split(":", 1)
     return resolve(results.get(study), path)
+
+
+def _value(results: dict, study: str, path: str) -> Value:
+    """A value at ``path`` (an error bar's record there is a bug of the claims table)."""
+    x = _at(results, study, path)
+    if isinstance(x, GridConvergence):
+        raise ClaimError(f"claims: {path!r} is an error bar, not a value (give it as error or errors)")
+    return x
 
 
 def _say(text: str, names: dict) -> str:
@@ -236,8 +244,8 @@ def evaluate(entry: dict, results: dict) -> Claim:
     """The claim of one entry of the claims table against ``results``
     ({study: typed result}; a study not run is missing)."""
     study = entry["study"]
-    values = {name: _at(results, study, path) for name, path in entry.get("values", {}).items()}
-    ours = _at(results, study, entry["ours"]) if "ours" in entry else None
+    values = {name: _value(results, study, path) for name, path in entry.get("values", {}).items()}
+    ours = _value(results, study, entry["ours"]) if "ours" in entry else None
     bar = _at(results, study, entry["error"]) if "error" in entry else None
     convergence = bar if isinstance(bar, GridConvergence) else None
     error = _error(bar)

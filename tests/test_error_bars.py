@@ -10,7 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from fibrousx import claims, gridconvergence as gc, report
+from fibrousx import claims, report
+from fibrousx import gridconvergence as gc
 from fibrousx.claims import DIFFERS, NOT_COMPARABLE, REPRODUCED
 from fibrousx.results import FORMAT, Censored, Failed, ResultsFormatError, equal
 
@@ -67,7 +68,8 @@ def test_a_claim_is_reproduced_within_its_error_bar_and_differs_just_outside():
     assert judged(-1.001 * tol).verdict == DIFFERS
     no_bar = judged(0.999 * tol, bar=False)
     assert no_bar.verdict == DIFFERS and no_bar.error is None and no_bar.convergence is None
-    assert report.cells(inside)["order"].startswith("order 2; error: GCI") and report.cells(no_bar)["order"].startswith("no error bar")
+    assert report.cells(inside)["order"].startswith("order 2; error: GCI")
+    assert report.cells(no_bar)["order"].startswith("no error bar")
 
 
 def test_a_sequence_not_in_the_asymptotic_range_gets_roaches_error_and_says_so():

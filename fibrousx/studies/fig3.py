@@ -160,7 +160,7 @@ def compute(out, quick=False) -> Result:
     alpha, beta = (np.array(phase["grid"][k]) for k in ("geometry.alpha", "loading.beta"))
     table = np.full((len(alpha), len(beta)), np.nan)
     bounded = np.zeros(table.shape, dtype=bool)
-    at: dict[tuple[int, int], str] = {}
+    at: dict[tuple, str] = {}  # (i, j) → the case
     for s in done.values():
         if s.converged:
             i = int(np.argmin(np.abs(alpha - s.overrides["geometry.alpha"])))

@@ -16,8 +16,16 @@ from pathlib import Path
 
 from fibrousx.results import StudyResult
 from fibrousx.studies import failures, near, study_file, sweep_cases
-from fibrousx.studies.fig3 import (Panel, Reach, X_t_error_bars, contour_panels, plot_panels, plot_reach, reach,
-                                    with_error_bars)
+from fibrousx.studies.fig3 import (
+    Panel,
+    Reach,
+    X_t_error_bars,
+    contour_panels,
+    plot_panels,
+    plot_reach,
+    reach,
+    with_error_bars,
+)
 
 #: the volume contraction of the panels a–d
 PANEL_CONTRACTION = 0.55
