@@ -177,10 +177,10 @@ def censored_record(values, ratios, band=BAND) -> GridConvergence:
     error bar."""
     bounds = [i + 1 for i, v in enumerate(values) if is_censored(v)]
     plain = [v["value"] if is_censored(v) else float(v) for v in values]
+    meshes = f"mesh{'es' if len(bounds) > 1 else ''} {', '.join(map(str, bounds))}"
     return GridConvergence(plain[0], math.nan, math.nan, False,
-                           f"censored (beyond the domain) on mesh{'es' if len(bounds) > 1 else ''} "
-                           f"{', '.join(map(str, bounds))} (1 = finest)", values=tuple(plain),
-                           ratios=tuple(ratios), band=tuple(band), bound=">")
+                           f"censored (a bound: the level lies past the boundary) on {meshes} (1 = finest)",
+                           values=tuple(plain), ratios=tuple(ratios), band=tuple(band), bound=">")
 
 
 def on_mesh_family(run_case, geometry, factors=FACTORS, band=BAND, formal=None) -> dict:
