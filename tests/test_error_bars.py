@@ -95,7 +95,8 @@ def test_censored_and_failed_families_are_bounds_and_failures_not_numbers():
     c = claims.evaluate(entry, {"toy": Toy(9.0, censored)})
     assert c.error is None and c.verdict == DIFFERS  # |9 − 8| > 0 + 0.5: the error bar counts as 0
     row = report.cells(c)
-    assert row["ours ± error"] == "9 R" and "censored (a bound: the level lies past the boundary) on meshes 2, 3" in row["order"]
+    assert row["ours ± error"] == "9 R"
+    assert "censored (a bound: the level lies past the boundary) on meshes 2, 3" in row["order"]
     bound = claims.evaluate(entry, {"toy": Toy(Censored(">", 10.0), censored)})
     assert bound.verdict == DIFFERS and report.cells(bound)["ours ± error"] == "> 10 R (beyond the domain)"
     failed = claims.evaluate(ENTRY, {"toy": Toy(3.52, Failed("x (mesh family, size × 2)", "diverged"))})
