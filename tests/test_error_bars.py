@@ -214,3 +214,17 @@ def test_a_qualitative_claim_is_judged_at_the_corners_of_its_error_bars(tmp_path
                    'values = { a = "x" }\nerrors = { c = "y" }\n')
     with pytest.raises(claims.ClaimError, match="errors name values the claim does not have: c"):
         claims.table(bad)
+
+
+def test_the_decay_range_is_interpolated_between_samples():
+    """Fig. 2's decay range moves continuously with the profile (a sample's X
+    would move in steps of the sample spacing, no order to observe): on the
+    linear profile u = 1.2 − 0.1 X sampled at X = 1, 2.5, 4, 7 the level 0.6
+    is at X = 6 exactly (the samples' largest X above it is 4); a profile
+    above the level at the last sample is a bound."""
+    from fibrousx.studies.fig2 import decay_range
+
+    X = np.array([1.0, 2.5, 4.0, 7.0])
+    assert decay_range(X, 1.2 - 0.1 * X, 0.6) == pytest.approx(6.0, rel=1e-14)
+    assert decay_range(X, 1.2 - 0.1 * X, 0.1) == Censored(">", 7.0)
+    assert decay_range(X, np.array([1.0, 0.05, 0.02, 0.01]), 0.5) == pytest.approx(1 + 1.5 * 0.5 / 0.95, rel=1e-14)
