@@ -11,9 +11,11 @@ so h_cell and h_max scale by s and so does the growth g: g = dh/dd is a
 length per length (dimensionless), and keeping it while h_cell shrinks
 would change the *shape* of the size field, not only its scale (the
 studies' quick meshes, h_cell twice the full one with another growth, are
-not in the full meshes' family).  The refinement ratio of two members is
-the ratio of their factors, r = s_coarse / s_fine, exactly and everywhere
-(no representative size from element counts is needed).
+not in the full meshes' family; a quick run estimates its error bars on the
+family of its own quick mesh, :func:`scaled_case`).  The refinement ratio
+of two members is the ratio of their factors, r = s_coarse / s_fine,
+exactly and everywhere (no representative size from element counts is
+needed).
 
 **The estimate** (Roache's GCI as Celik et al., J. Fluids Eng. 130, 078001,
 2008, set it out): values φ1, φ2, φ3 on the fine, medium and coarse mesh,
