@@ -8,7 +8,14 @@ condition (``when = "ours > paper"``), evaluated on the numbers, holds.
 
 The verdict policy, fixed in advance and the same for every claim, with
 ``tol = our error bar + the paper's reading precision`` (an error bar not
-yet estimated counts as 0 and is shown as such):
+yet estimated counts as 0 and is shown as such).  Our error bar of a
+mesh-dependent number is its grid-convergence record
+(:class:`fibrousx.gridconvergence.GridConvergence`, three meshes of one
+family): the GCI where the sequence is in the asymptotic range, Roache's
+conservative error (safety factor 3 at the formal order) where it is not —
+the claim's row says which; a number censored on some mesh of its family
+has no error bar (counts as 0; shown as a bound).  Other error bars (a
+fit's standard error, a histogram's half bin) are plain numbers.
 
 - ours x, paper P:        reproduced if |x − P| ≤ tol, else differs;
 - ours x, paper "> P":    reproduced if x ≥ P − tol, else differs;
@@ -16,7 +23,10 @@ yet estimated counts as 0 and is shown as such):
                           else not comparable (a bound cannot confirm a value);
 - ours "> v", paper "> P": reproduced if v ≥ P − tol, else not comparable;
 - a qualitative claim (``expect``, a condition on named values of ours):
-  reproduced if it holds, differs if not;
+  reproduced if it holds, differs if not; where values carry error bars
+  (``errors``, by name) the condition is judged at the values and at every
+  corner of the box value ± error bar: reproduced if it holds at all of
+  them, differs if at none, not comparable if the error bars straddle it;
 - our error bar larger than our value itself (a parameter the data do not
   identify): not comparable;
 - a value missing, NaN or from a failed case: not comparable.
@@ -26,6 +36,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import itertools
 import math
 import operator
 import tomllib
@@ -34,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from fibrousx.errors import UserError
+from fibrousx.gridconvergence import GridConvergence
 from fibrousx.results import Censored, Failed, Value, read_document
 
 CLAIMS_FILE = Path(__file__).parent / "studies" / "claims.toml"
@@ -59,7 +71,9 @@ class Claim:
     units: str
     ours: Value                     # our value (a number, a bound, a failed case, None)
     error: float | None             # our error bar (None: not estimated; the policy uses 0)
+    convergence: GridConvergence | None  # the mesh family's record the error bar comes from (None: another kind)
     values: dict[str, Value]        # named values of a qualitative claim (or context of a numeric one)
+    value_errors: dict[str, GridConvergence | float]  # error bars of those values, where estimated
     verdict: str
     notes: tuple[str, ...]          # the notes whose conditions hold for these numbers
     failed: dict[str, str]          # failed cases feeding the claim: {case: error}
@@ -153,7 +167,7 @@ def condition(text: str, names: dict) -> bool:
 
 # -- our values, found in a study's typed result by path ------------------------------------------
 
-def resolve(result, path: str) -> Value:
+def resolve(result, path: str) -> Value | GridConvergence:
     """The value at ``path`` ("cases/fibrous m=0/range_1_percent": fields,
     dict keys and list indices separated by '/') of a study's result; a
     failed case met on the way is returned as such; a missing result gives
@@ -174,7 +188,7 @@ def resolve(result, path: str) -> Value:
             x = x[int(part)]
         else:
             raise ClaimError(f"claims: {part!r} of a {type(x).__name__} (path {path!r})")
-    if x is None or isinstance(x, Censored | Failed):
+    if x is None or isinstance(x, Censored | Failed | GridConvergence):
         return x
     if isinstance(x, bool | np.bool_):
         return float(x)
@@ -185,11 +199,19 @@ def _failed(values) -> dict[str, str]:
     return {v.failed: v.error for v in values if isinstance(v, Failed)}
 
 
-def _at(results: dict, study: str, path: str) -> Value:
+def _at(results: dict, study: str, path: str) -> Value | GridConvergence:
     """``path`` in the result of ``study``, or in another study's for "study:path"."""
     if ":" in path:
         study, path = path.split(":", 1)
     return resolve(results.get(study), path)
+
+
+def _value(results: dict, study: str, path: str) -> Value:
+    """A value at ``path`` (an error bar's record there is a bug of the claims table)."""
+    x = _at(results, study, path)
+    if isinstance(x, GridConvergence):
+        raise ClaimError(f"claims: {path!r} is an error bar, not a value (give it as error or errors)")
+    return x
 
 
 def _say(text: str, names: dict) -> str:
@@ -198,22 +220,41 @@ def _say(text: str, names: dict) -> str:
                           if isinstance(v, float | Censored)})
 
 
+def _error(bar) -> float | None:
+    """The error bar a record or a number gives (None: none, NaN, a failure)."""
+    error = bar.error if isinstance(bar, GridConvergence) else bar
+    return error if isinstance(error, float) and math.isfinite(error) else None
+
+
+def judge(expect: str, values: dict, errors: dict) -> str:
+    """The verdict of a qualitative claim: ``expect`` at ``values`` and at
+    every corner of the box ``values`` ± ``errors`` (name → error bar;
+    values without one, and bounds, stay as they are)."""
+    spans = {k: e for k, e in errors.items() if e is not None and isinstance(values.get(k), float)}
+    corners = [{**values, **{k: values[k] + sign * spans[k] for k, sign in zip(spans, signs)}}
+               for signs in itertools.product((-1.0, 1.0), repeat=len(spans))]
+    try:
+        held = {condition(expect, v) for v in [values, *corners]}
+    except _Missing:
+        return NOT_COMPARABLE
+    return REPRODUCED if held == {True} else DIFFERS if held == {False} else NOT_COMPARABLE
+
+
 def evaluate(entry: dict, results: dict) -> Claim:
     """The claim of one entry of the claims table against ``results``
     ({study: typed result}; a study not run is missing)."""
     study = entry["study"]
-    values = {name: _at(results, study, path) for name, path in entry.get("values", {}).items()}
-    ours = _at(results, study, entry["ours"]) if "ours" in entry else None
-    error = _at(results, study, entry["error"]) if "error" in entry else None
-    error = error if isinstance(error, float) and math.isfinite(error) else None
+    values = {name: _value(results, study, path) for name, path in entry.get("values", {}).items()}
+    ours = _value(results, study, entry["ours"]) if "ours" in entry else None
+    bar = _at(results, study, entry["error"]) if "error" in entry else None
+    convergence = bar if isinstance(bar, GridConvergence) else None
+    error = _error(bar)
+    bars = {name: _at(results, study, path) for name, path in entry.get("errors", {}).items()}
     paper = entry.get("paper")
     paper = None if paper is None else float(paper)
     precision = float(entry.get("precision", 0.0))
     if "expect" in entry:
-        try:
-            judged = REPRODUCED if condition(entry["expect"], values) else DIFFERS
-        except _Missing:
-            judged = NOT_COMPARABLE
+        judged = judge(entry["expect"], values, {k: _error(b) for k, b in bars.items()})
     else:
         judged = verdict(ours, paper, precision, error, entry.get("paper_bound"))
     names = {**values, "ours": ours, "paper": paper, "error": error or 0.0, "precision": precision}
@@ -226,12 +267,13 @@ def evaluate(entry: dict, results: dict) -> Claim:
             continue
     return Claim(study=study, figure=entry["figure"], statement=entry["statement"], paper=paper,
                  paper_text=entry["paper_text"], precision=precision, paper_bound=entry.get("paper_bound"),
-                 units=entry.get("units", ""), ours=ours, error=error, values=values, verdict=judged,
-                 notes=tuple(notes), failed=_failed([ours, *values.values()]))
+                 units=entry.get("units", ""), ours=ours, error=error, convergence=convergence, values=values,
+                 value_errors={k: b for k, b in bars.items() if isinstance(b, GridConvergence | float)},
+                 verdict=judged, notes=tuple(notes), failed=_failed([ours, bar, *values.values(), *bars.values()]))
 
 
 ENTRY_KEYS = {"study", "figure", "statement", "paper", "paper_text", "precision", "paper_bound", "units", "ours",
-              "error", "values", "expect", "note"}
+              "error", "values", "errors", "expect", "note"}
 
 
 def table(path=CLAIMS_FILE) -> list[dict]:
@@ -251,6 +293,9 @@ def table(path=CLAIMS_FILE) -> list[dict]:
             raise ClaimError(f"{where}: give either ours (a numeric claim) or expect (a qualitative one)")
         if "ours" in e and not isinstance(e.get("paper"), int | float):
             raise ClaimError(f"{where}: a numeric claim needs the paper's value (paper)")
+        if set(e.get("errors", {})) - set(e.get("values", {})):
+            raise ClaimError(f"{where}: errors name values the claim does not have: "
+                             f"{', '.join(sorted(set(e['errors']) - set(e.get('values', {}))))}")
         if e.get("paper_bound") not in (None, ">"):
             raise ClaimError(f"{where}: paper_bound must be \">\"")
         for note in e.get("note", []):

@@ -11,9 +11,11 @@ so h_cell and h_max scale by s and so does the growth g: g = dh/dd is a
 length per length (dimensionless), and keeping it while h_cell shrinks
 would change the *shape* of the size field, not only its scale (the
 studies' quick meshes, h_cell twice the full one with another growth, are
-not in the full meshes' family).  The refinement ratio of two members is
-the ratio of their factors, r = s_coarse / s_fine, exactly and everywhere
-(no representative size from element counts is needed).
+not in the full meshes' family; a quick run estimates its error bars on the
+family of its own quick mesh, :func:`scaled_case`).  The refinement ratio
+of two members is the ratio of their factors, r = s_coarse / s_fine,
+exactly and everywhere (no representative size from element counts is
+needed).
 
 **The estimate** (Roache's GCI as Celik et al., J. Fluids Eng. 130, 078001,
 2008, set it out): values φ1, φ2, φ3 on the fine, medium and coarse mesh,
@@ -54,7 +56,19 @@ SAFETY_UNVERIFIED = 3.0
 #: The observed orders accepted as asymptotic unless a caller states its own.
 BAND = (0.5, 3.0)
 #: The mesh family's factors unless a caller gives its own: h, √2 h, 2 h.
+#: r = √2 is the smallest ratio above the 1.3 Celik et al. ask for that keeps
+#: the coarsest member of the studies' quick family (h_cell = 0.2R at the
+#: cell) resolving the cell; in 2D (r, z) the coarser members cost about 1/2
+#: and 1/4 of the finest, so a family costs about 1.75 runs of the finest.
 FACTORS = (1.0, math.sqrt(2.0), 2.0)
+#: Level-set measures (README "Why these orders"): formal order 1 for all.
+#: X_t, a level set of the largest stretch (a gradient that jumps between
+#: elements): observed orders in [0.5, 2] called asymptotic.  X_c and the
+#: decay ranges, level sets of the (P2) displacement, read between profile
+#: samples and with the patch edge's singularity: orders in [0.5, 3].
+LEVEL_SET_FORMAL = 1.0
+STRETCH_LEVEL_SET_BAND = (0.5, 2.0)
+DISPLACEMENT_LEVEL_SET_BAND = (0.5, 3.0)
 
 
 @dataclass(frozen=True)
@@ -64,8 +78,10 @@ class GridConvergence:
     estimate of |value − exact| (GCI, absolute), ``extrapolated`` the
     Richardson value (nan unless ``asymptotic``), ``reason`` why not
     (empty if asymptotic); the ``values`` fine to coarse, the ``ratios``
-    (r21, r32) and the ``band`` of orders accepted.  ``bound`` is ">" when
-    the measure is censored (known only to exceed ``value``) on some mesh."""
+    (r21, r32), the ``band`` of orders accepted and the ``formal`` order
+    Roache's error of a sequence not in the asymptotic range uses.  ``bound``
+    is ">" when the measure is censored (known only to exceed ``value``) on
+    some mesh."""
 
     value: float
     order: float
@@ -73,9 +89,10 @@ class GridConvergence:
     asymptotic: bool
     reason: str
     extrapolated: float = math.nan
-    values: tuple = ()
-    ratios: tuple = ()
-    band: tuple = BAND
+    values: tuple[float, ...] = ()
+    ratios: tuple[float, ...] = ()
+    band: tuple[float, ...] = BAND
+    formal: float = math.nan
     bound: str | None = None
 
     def to_dict(self) -> dict:
@@ -87,6 +104,17 @@ def scaled(geometry, factor: float):
     (h_cell, growth and h_max all times ``factor``; module docstring)."""
     return dataclasses.replace(geometry, h_cell=factor * geometry.h_cell, growth=factor * geometry.growth,
                                h_max=factor * geometry.h_max)
+
+
+def scaled_case(case: dict, factor: float) -> dict:
+    """A case dict's member of its mesh family of size field factor × h(d)
+    (its geometry's h_cell, growth and h_max, the geometry's default h_max
+    where the dict leaves it out, all times ``factor``)."""
+    from fibrousx.case import Case
+
+    geometry = scaled(Case.from_dict(case).geometry, factor)
+    return {**case, "geometry": {**case["geometry"], "h_cell": geometry.h_cell, "growth": geometry.growth,
+                                 "h_max": geometry.h_max}}
 
 
 def observed_order(values, ratios, tol=1e-12, max_iterations=200):
@@ -128,7 +156,9 @@ def estimate(values, ratios, band=BAND, formal=None) -> GridConvergence:
     if not (r21 > 1 and r32 > 1):
         raise ValueError(f"refinement ratios must exceed 1 (fine to coarse), got r21 = {r21:g}, r32 = {r32:g}")
     lo, hi = band
-    common: dict[str, Any] = {"values": (phi1, phi2, phi3), "ratios": (r21, r32), "band": (lo, hi)}
+    formal = formal or lo
+    common: dict[str, Any] = {"values": (phi1, phi2, phi3), "ratios": (r21, r32), "band": (lo, hi),
+                              "formal": formal}
     e21, e32 = phi2 - phi1, phi3 - phi2
     if e21 == 0 and e32 == 0:
         return GridConvergence(phi1, math.nan, 0.0, False, "not in the asymptotic range: equal values on three "
@@ -137,7 +167,7 @@ def estimate(values, ratios, band=BAND, formal=None) -> GridConvergence:
     if not reason and not lo <= p <= hi:
         reason = f"observed order {p:.3g} outside [{lo:g}, {hi:g}]"
     if reason:
-        error = SAFETY_UNVERIFIED * max(abs(e21), abs(e32)) / (r21 ** (formal or lo) - 1)
+        error = SAFETY_UNVERIFIED * max(abs(e21), abs(e32)) / (r21**formal - 1)
         return GridConvergence(phi1, p, error, False, f"not in the asymptotic range: {reason}", **common)
     rp = r21**p
     return GridConvergence(phi1, p, SAFETY * abs(e21) / (rp - 1), True, "", (rp * phi1 - phi2) / (rp - 1), **common)
@@ -149,10 +179,10 @@ def censored_record(values, ratios, band=BAND) -> GridConvergence:
     error bar."""
     bounds = [i + 1 for i, v in enumerate(values) if is_censored(v)]
     plain = [v["value"] if is_censored(v) else float(v) for v in values]
+    meshes = f"mesh{'es' if len(bounds) > 1 else ''} {', '.join(map(str, bounds))}"
     return GridConvergence(plain[0], math.nan, math.nan, False,
-                           f"censored (beyond the domain) on mesh{'es' if len(bounds) > 1 else ''} "
-                           f"{', '.join(map(str, bounds))} (1 = finest)", values=tuple(plain),
-                           ratios=tuple(ratios), band=tuple(band), bound=">")
+                           f"censored (a bound: the level lies past the boundary) on {meshes} (1 = finest)",
+                           values=tuple(plain), ratios=tuple(ratios), band=tuple(band), bound=">")
 
 
 def on_mesh_family(run_case, geometry, factors=FACTORS, band=BAND, formal=None) -> dict:
@@ -163,10 +193,23 @@ def on_mesh_family(run_case, geometry, factors=FACTORS, band=BAND, formal=None) 
     ``band`` (lo, hi) and ``formal`` (the formal order) are one for all
     numbers, or mappings from their names (:func:`estimate`'s defaults for
     names left out).  Returns name → :class:`GridConvergence`."""
+    factors = family(factors)
+    return records([run_case(scaled(geometry, f)) for f in factors], factors, band, formal)
+
+
+def family(factors) -> list[float]:
+    """The size-field factors of a mesh family, finest first; three distinct
+    positive ones or a ValueError."""
     factors = sorted(float(f) for f in factors)
     if len(factors) != 3 or factors[0] <= 0 or len(set(factors)) != 3:
         raise ValueError(f"a mesh family needs three distinct positive factors, got {factors}")
-    results = [run_case(scaled(geometry, f)) for f in factors]
+    return factors
+
+
+def records(results, factors, band=BAND, formal=None) -> dict:
+    """name → :class:`GridConvergence` of the mappings ``results`` (name →
+    value or censored value, one per member, in the order of ``factors``,
+    finest first); ``band`` and ``formal`` as for :func:`on_mesh_family`."""
     ratios = (factors[1] / factors[0], factors[2] / factors[1])
     out = {}
     for name in results[0]:

@@ -18,9 +18,13 @@ from pathlib import Path
 from fibrousx import studies
 from fibrousx.claims import DIFFERS, NOT_COMPARABLE, REPRODUCED, Claim, claims
 from fibrousx.errors import UserError
+from fibrousx.gridconvergence import SAFETY, SAFETY_UNVERIFIED, GridConvergence
 from fibrousx.results import Censored, Failed, atomic_write_text, provenance
 
 TITLE = "fibrousx reproduction of Wang et al. (Biophys. J. 2014)"
+ERROR_BARS = ("Error bars of mesh-dependent numbers: three meshes of one family (the whole size field × 1, √2, 2; "
+              "fibrousx.gridconvergence), the verdict reproduced where |ours − paper| ≤ error bar + the paper's "
+              "precision; with")
 
 
 def load_results(d: Path) -> dict:
@@ -44,22 +48,57 @@ def fmt(x, units="", digits=3) -> str:
     return f"{x:.{digits}g}{units}"
 
 
+def ours_with_error(c: Claim) -> str:
+    """Our value ± our error bar ("± 0 (not estimated)" where there is none
+    but the policy counts 0)."""
+    if c.paper is None:
+        return "; ".join(f"{k} {with_error(v, c.value_errors.get(k))}" for k, v in c.values.items())
+    return with_error(c.ours, c.error, c.units)
+
+
+def with_error(x, bar, units="") -> str:
+    """``x`` ± its error bar (a record's or a number; none for a bound or a failure)."""
+    error = bar.error if isinstance(bar, GridConvergence) else bar
+    if not isinstance(x, float) or not isinstance(error, float) or not math.isfinite(error):
+        return fmt(x, units)
+    return f"{fmt(x)} ± {error:.2g}" + (f" {units}" if units else "")
+
+
+def brief(g) -> str:
+    """A value's error bar in a qualitative claim's row, in a few words."""
+    if not isinstance(g, GridConvergence):
+        return "not from a mesh family"
+    if g.bound:
+        return "censored, no error bar"
+    return f"order {g.order:.2g} (GCI)" if g.asymptotic else "not asymptotic (Roache)"
+
+
+def convergence(c: Claim) -> str:
+    """How the error bar was found: the observed order of the mesh family,
+    or why it has none, or another kind of error bar, or none."""
+    g = c.convergence
+    if c.paper is None:
+        return "; ".join(f"{k}: {brief(b)}" for k, b in c.value_errors.items()) or "—"
+    if g is None:
+        return "no error bar (counts as 0)" if c.error is None else "error bar: not from a mesh family"
+    values = f"values {', '.join(f'{v:.4g}' for v in g.values)} (fine to coarse, r = {g.ratios[0]:.3g})"
+    if g.bound:
+        return f"no error bar: {g.reason}; {values}"
+    if g.asymptotic:
+        return f"order {g.order:.2g}; error: GCI (safety {SAFETY:g}); extrapolated {g.extrapolated:.4g}; {values}"
+    return (f"{g.reason}; error: Roache's conservative one (safety {SAFETY_UNVERIFIED:g} at the formal order "
+            f"{g.formal:g}); {values}")
+
+
 def cells(c: Claim) -> dict[str, str]:
     """The texts of one claim's row."""
-    if c.paper is None:
-        ours = "; ".join(f"{k} {fmt(v)}" for k, v in c.values.items())
-    else:
-        ours = fmt(c.ours, c.units)
-    error = "not estimated" if c.error is None else f"± {c.error:.2g}"
-    if c.paper is None:
-        error = "—"
     note = "; ".join([*(f"FAILED {case}: {e}" for case, e in c.failed.items()), *c.notes])
     paper = c.paper_text + ("" if c.paper is None or c.precision == 0 else f" (± {c.precision:g})")
-    return {"figure": c.figure, "claim": c.statement, "paper": paper, "ours": ours, "error bar": error,
-            "verdict": c.verdict, "note": note}
+    return {"figure": c.figure, "claim": c.statement, "paper": paper, "ours ± error": ours_with_error(c),
+            "order": convergence(c), "verdict": c.verdict, "note": note}
 
 
-COLUMNS = ("figure", "claim", "paper", "ours", "error bar", "verdict", "note")
+COLUMNS = ("figure", "claim", "paper", "ours ± error", "order", "verdict", "note")
 
 
 def summary(found: list[Claim]) -> str:
@@ -120,8 +159,10 @@ def write(d) -> tuple[Path, dict]:
     found = claims(results)
     prov = provenance()
     quick = any(getattr(r, "quick", False) for r in results.values())
+    finest = "the quick meshes (a coarser family than the full runs')" if quick else "the full meshes"
     header = (f"fibrousx {prov['fibrousx']}, DOLFINx {prov.get('dolfinx', '?')}, {prov['time']}"
-              + (" — quick meshes and coarse grids (`--quick`)" if quick else " — full resolution"))
+              + (" — quick meshes and coarse grids (`--quick`)" if quick else " — full resolution")
+              + f". {ERROR_BARS} {finest} as the finest.")
     atomic_write_text(d / "report.md", _markdown(d, header, found, results))
     atomic_write_text(d / "report.html", _html(d, header, found, results))
     failed = {f"{study}: {case}": e for study, r in results.items() for case, e in r.failed.items()}
