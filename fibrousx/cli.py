@@ -275,47 +275,47 @@ def _network_section(args):
     return BeamSection(E=args.E, r=args.radius, nu=args.nu)
 
 
-def cmd_network(args):
+def _one_process(action):
     from mpi4py import MPI
 
-    from fibrousx.network import graph, io, loading
-    from fibrousx.network.sizing import Concentration, NetworkError
+    if MPI.COMM_WORLD.size > 1:
+        raise UserError(f"network {action}: networks are solved on one process; run it without mpirun")
+
+
+def cmd_network_generate(args):
+    from fibrousx import plotting
+    from fibrousx.network import graph, io
+    from fibrousx.network.sizing import Concentration
+
+    _one_process("generate")
+    out = validation.output_path("--out", args.out)
+    conc = Concentration(rho_c=args.concentration, r=args.radius) if args.fibres is None else None
+    net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
+                               seed=args.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    io.save(net, out / "network.json")
+    plotting.network(out / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
+                     window=(net.width, net.height))
+    print(json.dumps(net.info, indent=1))
+    if conc is not None:
+        print(f"mesh size {conc.mesh_size:.3g} µm, layer thickness {conc.thickness:.3g} µm")
+    print(f"wrote {out / 'network.json'} and {out / 'network.png'}")
+
+
+def _network_tests(args, modes):
+    """(network, section, layer thickness, output folder, curves of ``modes``):
+    the window tests of ``network load`` and ``network fit``."""
+    from fibrousx.network import defaults, io, loading
     from fibrousx.solver import ConvergenceError
 
-    if MPI.COMM_WORLD.size > 1:
-        raise UserError("network: networks are solved on one process; run it without mpirun")
-    if args.action != "generate" and not args.network:
+    _one_process(args.action)
+    if not args.network:
         raise UserError(f"network {args.action}: give the NETWORK.json to {args.action}")
     out = validation.output_path("--out", args.out)
-    if args.action == "generate":
-        if args.fibres is not None and args.concentration is not None:
-            raise UserError("network generate: give --fibres or --concentration, not both")
-        rho_c = 3.0 if args.concentration is None else args.concentration
-        conc = Concentration(rho_c=rho_c, r=args.radius) if args.fibres is None else None
-        net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
-                                   seed=args.seed)
-        out.mkdir(parents=True, exist_ok=True)
-        io.save(net, out / "network.json")
-        from fibrousx import plotting
-
-        plotting.network(out / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
-                         window=(net.width, net.height))
-        print(json.dumps(net.info, indent=1))
-        if conc is not None:
-            print(f"mesh size {conc.mesh_size:.3g} µm, layer thickness {conc.thickness:.3g} µm")
-        print(f"wrote {out / 'network.json'} and {out / 'network.png'}")
-        return
     net = io.load(args.network)
-    if args.thickness:
-        thickness = args.thickness
-    elif args.concentration is not None:
-        thickness = Concentration(rho_c=args.concentration, r=args.radius).thickness
-    elif "thickness" in net.info:
-        thickness = net.info["thickness"]
-    else:
-        raise NetworkError(f"{args.network} has no concentration: give --thickness (µm) or --concentration")
+    thickness = defaults.layer_thickness(net.info, args.network, thickness=args.thickness,
+                                         rho_c=args.concentration, r=args.radius)
     section = _network_section(args)
-    modes = ("uniaxial", "shear") if args.action == "fit" else (args.test,)
     tests = {mode: loading.TESTS[mode](strain=args.strain, thickness=thickness, clamped=args.clamped)
              for mode in modes}
     out.mkdir(parents=True, exist_ok=True)
@@ -323,16 +323,23 @@ def cmd_network(args):
         curves = {mode: _network_test(net, section, test, args, out) for mode, test in tests.items()}
     except ConvergenceError as exc:
         raise SystemExit(f"fibrousx network {args.action}: {exc}") from None
-    if args.action == "fit":
-        from fibrousx.network.experiment import fit_continuum
+    return thickness, out, curves
 
-        result = fit_continuum(curves["uniaxial"], curves["shear"])
-        print(result.summary())
-        from fibrousx.results import write_json
 
-        write_json(out / "fit.json", {"values": result.values, "errors": result.errors, "rms": result.rms,
-                                      "network": str(args.network), "thickness_um": thickness})
-        print(f"wrote {out / 'fit.json'}")
+def cmd_network_load(args):
+    _network_tests(args, (args.test,))
+
+
+def cmd_network_fit(args):
+    from fibrousx.network.experiment import fit_continuum
+    from fibrousx.results import write_json
+
+    thickness, out, curves = _network_tests(args, ("uniaxial", "shear"))
+    result = fit_continuum(curves["uniaxial"], curves["shear"])
+    print(result.summary())
+    write_json(out / "fit.json", {"values": result.values, "errors": result.errors, "rms": result.rms,
+                                  "network": str(args.network), "thickness_um": thickness})
+    print(f"wrote {out / 'fit.json'}")
 
 
 def _network_test(net, section, test, args, out):
@@ -441,27 +448,7 @@ def build_parser():
     w.add_argument("--quick", action="store_true", help="apply the study's [quick] overrides")
     w.set_defaults(func=cmd_sweep)
 
-    n = sub.add_parser("network", help="discrete fibre networks (App. A): generate, load, fit")
-    n.add_argument("action", choices=("generate", "load", "fit"),
-                   help="generate a random network; load it in one test; fit FibrousWang to uniaxial + shear")
-    n.add_argument("network", nargs="?", help="NETWORK.json (load, fit)")
-    n.add_argument("--concentration", type=POSITIVE,
-                   help="collagen mg/ml (generate: default 3; load, fit: the network file's, for the layer thickness)")
-    n.add_argument("--fibres", type=COUNT, help="number of fibres instead of a concentration")
-    n.add_argument("--window", type=POSITIVE, default=150.0, help="window size, µm (default 150)")
-    n.add_argument("--fibre-length", type=POSITIVE, default=150.0, help="µm (default 150)")
-    n.add_argument("--radius", type=POSITIVE, default=0.25, help="fibre radius, µm (default 0.25)")
-    n.add_argument("--seed", type=_number(int, lo=0), default=0)
-    n.add_argument("--E", type=POSITIVE, default=300.0, help="fibre Young's modulus, kPa (default 300)")
-    n.add_argument("--nu", type=_number(), default=0.3, help="fibre Poisson's ratio (default 0.3)")
-    n.add_argument("--test", choices=("shear", "uniaxial"), default="shear")
-    n.add_argument("--strain", type=_number(), default=0.5, help="largest strain, in (0, 2] (default 0.5)")
-    n.add_argument("--clamped", action="store_true", help="clamp the fibre ends' rotations at the grips")
-    n.add_argument("--thickness", type=POSITIVE, help="layer thickness, µm (default from the concentration)")
-    n.add_argument("--element-size", type=POSITIVE, help="µm (default a third of the median segment)")
-    n.add_argument("--quiet", action="store_true")
-    n.add_argument("--out", default="output/network")
-    n.set_defaults(func=cmd_network)
+    _network_parsers(sub)
 
     t = sub.add_parser("report", help="the paper's claims beside ours, with verdicts (Markdown and HTML)")
     t.add_argument("dir", nargs="?", default="output", help="folder of a reproduction (default output)")
@@ -473,6 +460,78 @@ def build_parser():
     r.add_argument("--quick", action="store_true", help="coarse meshes: minutes instead of the full resolution")
     r.set_defaults(func=cmd_reproduce)
     return p
+
+
+def _network_parsers(sub):
+    """``fibrousx network generate|load|fit``, each with its own options; the
+    defaults are the network module's (:mod:`fibrousx.network.defaults`)."""
+    from fibrousx.network import defaults
+
+    n = sub.add_parser("network", help="discrete fibre networks (App. A): generate, load, fit",
+                       description="Discrete fibre networks (App. A), solved on one process. "
+                                   "Lengths in µm, moduli in kPa.")
+    actions = n.add_subparsers(dest="action", required=True, metavar="ACTION")
+
+    def fibre(parser, radius_help):
+        parser.add_argument("--radius", type=POSITIVE, default=defaults.FIBRE_RADIUS,
+                            help=f"{radius_help}, µm (default {defaults.FIBRE_RADIUS:g})")
+
+    def out(parser, files):
+        parser.add_argument("--out", default="output/network", help=f"output folder for {files} "
+                                                                     "(default output/network)")
+
+    g = actions.add_parser("generate", help="a random network of straight fibres (network.json, network.png)",
+                           description="A random network of straight fibres crossing a square window, "
+                                       "welded where they cross; writes network.json and network.png.")
+    gel = g.add_mutually_exclusive_group()
+    gel.add_argument("--concentration", type=POSITIVE, default=defaults.CONCENTRATION,
+                     help=f"collagen concentration, mg/ml (default {defaults.CONCENTRATION:g}): "
+                          "sets the number of fibres and the layer thickness")
+    gel.add_argument("--fibres", type=COUNT, help="number of fibres instead of a concentration")
+    g.add_argument("--window", type=POSITIVE, default=defaults.WINDOW,
+                   help=f"window size, µm (default {defaults.WINDOW:g})")
+    g.add_argument("--fibre-length", type=POSITIVE, default=defaults.FIBRE_LENGTH,
+                   help=f"fibre length, µm (default {defaults.FIBRE_LENGTH:g})")
+    fibre(g, "fibre radius (for the concentration's fibre count)")
+    g.add_argument("--seed", type=_number(int, lo=0), default=0, help="random seed, an integer >= 0 (default 0)")
+    out(g, "network.json and network.png")
+    g.set_defaults(func=cmd_network_generate)
+
+    for action, summary in (("load", "one window test: curve CSV, JSON, PNG, VTX fields"),
+                            ("fit", "uniaxial and shear tests, then FibrousWang fitted to both (fit.json)")):
+        a = actions.add_parser(action, help=summary, description=f"{summary[0].upper()}{summary[1:]}.")
+        a.add_argument("network", nargs="?", metavar="NETWORK.json", help="a network file of `network generate`")
+        if action == "load":
+            a.add_argument("--test", choices=("shear", "uniaxial"), default="shear",
+                           help="simple shear or uniaxial tension (default shear)")
+        a.add_argument("--strain", type=_number(), default=defaults.STRAIN,
+                       help=f"largest strain, in (0, 2] (default {defaults.STRAIN:g})")
+        a.add_argument("--clamped", action="store_true", help="clamp the fibre ends' rotations at the grips")
+        a.add_argument("--thickness", type=POSITIVE,
+                       help="layer thickness, µm (default: from --concentration, else the network file's)")
+        a.add_argument("--concentration", type=POSITIVE,
+                       help="collagen concentration, mg/ml, for the layer thickness (default the network file's)")
+        fibre(a, "fibre radius (beam section, and the thickness of --concentration)")
+        a.add_argument("--E", type=POSITIVE, default=defaults.FIBRE_E,
+                       help=f"fibre Young's modulus, kPa (default {defaults.FIBRE_E:g})")
+        a.add_argument("--nu", type=_number(), default=defaults.FIBRE_NU,
+                       help=f"fibre Poisson's ratio (default {defaults.FIBRE_NU:g})")
+        a.add_argument("--element-size", type=POSITIVE, help="beam element size, µm (default a third of the "
+                                                             "median segment)")
+        a.add_argument("--quiet", action="store_true", help="no progress lines")
+        out(a, "the curves and fields")
+        a.set_defaults(func=cmd_network_load if action == "load" else cmd_network_fit)
+
+
+def _refuse_old_spellings(parser, argv):
+    """``fibrousx network --window 300 generate`` (options before the action,
+    which one flat parser took) is refused with the order that works."""
+    if argv[:1] != ["network"] or len(argv) < 2 or not argv[1].startswith("-") or argv[1] in ("-h", "--help"):
+        return
+    action = next((a for a in argv[2:] if a in ("generate", "load", "fit")), None)
+    if action is not None:
+        rest = [a for a in argv[1:] if a != action]
+        parser.error(f"network: the options come after the action now: fibrousx network {action} {' '.join(rest)}")
 
 
 class _Brief(logging.Formatter):
@@ -516,7 +575,14 @@ def main(argv=None):
     from fibrousx.run import RankFilter
     from fibrousx.solver import ConvergenceError, take_petsc_options
 
-    args = build_parser().parse_args(take_petsc_options(sys.argv[1:] if argv is None else list(argv)))
+    parser = build_parser()
+    argv = take_petsc_options(sys.argv[1:] if argv is None else list(argv))
+    _refuse_old_spellings(parser, argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # named with the (sub)command that does not take them
+        command = " ".join(filter(None, (args.command, getattr(args, "action", None))))
+        parser.exit(EXIT_USER, f"fibrousx: error: {command} takes no {' '.join(extra)} "
+                               f"(see fibrousx {command} --help)\n")
     terminal = logging.StreamHandler(sys.stdout)
     terminal.setLevel(logging.INFO)
     terminal.addFilter(RankFilter(MPI.COMM_WORLD, others=None))  # the other ranks' errors: in the log
