@@ -146,11 +146,33 @@ def cmd_fit(args):
                                "data": [d.source for d in data]})
 
 
-def cmd_run(args):
+def _read_on_every_rank(what, read, digest):
+    """``read()`` on every rank: an input error on one rank is raised on every
+    rank (one sentence, no rank left waiting in a collective), and ``what``
+    read differently on two ranks (``digest`` of the value) is refused."""
+    from mpi4py import MPI
+
+    from fibrousx.run import agree
+
+    comm = MPI.COMM_WORLD
+    value = agree(comm, read)
+    digests = comm.allgather(digest(value))
+    other = next((rank for rank, d in enumerate(digests) if d != digests[0]), None)
+    if other is not None:
+        raise UserError(f"{what} reads differently on ranks 0 and {other}: give every rank the same file")
+    return value
+
+
+def _load_case(path):
     from fibrousx.case import Case
+
+    return _read_on_every_rank(path, lambda: Case.load(path), lambda case: case.hash())
+
+
+def cmd_run(args):
     from fibrousx.run import case_folder, run
 
-    case = Case.load(args.case)
+    case = _load_case(args.case)
     out = Path(args.out) if args.out else case_folder("output", case.name)
     results = run(case, out, fields=not args.no_fields)
     if results["status"] != "converged":
@@ -192,11 +214,10 @@ def cmd_sample(args):
 
 
 def cmd_invert(args):
-    from fibrousx.case import Case
     from fibrousx.inverse.command import invert
     from fibrousx.run import case_folder
 
-    case = Case.load(args.case)
+    case = _load_case(args.case)
     out = Path(args.out) if args.out else case_folder("output", f"{case.name}-inverse")
     material = tuple(k.strip() for k in args.free_material.split(",")) if args.free_material else ()
     results = invert(case, args.beads, out, units=args.units, case_units=args.case_units, material=material,
@@ -228,7 +249,8 @@ def cmd_sweep(args):
     from fibrousx.results import read_status
     from fibrousx.run import case_folder
 
-    study = sweep.load(args.study, quick=args.quick)
+    study = _read_on_every_rank(args.study, lambda: sweep.load(args.study, quick=args.quick),
+                                lambda d: json.dumps(d, sort_keys=True, default=str))
     settings = study.get("sweep", {})
     out = Path(args.out) if args.out else case_folder("output", study["name"])
     rows = sweep.run(study, out, workers=args.workers or settings.get("workers", 2),

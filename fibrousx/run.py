@@ -25,10 +25,12 @@ rank (:func:`agree`) before the next collective operation.
 from __future__ import annotations
 
 import contextlib
+import glob
 import logging
 import math
 import os
 import shutil
+import socket
 import tempfile
 import time
 import traceback
@@ -134,9 +136,35 @@ def prepare(out: Path, files=RUN_FILES) -> Path:
                         "folder whole: move them, or give a new or empty folder, or an earlier run's")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        return Path(tempfile.mkdtemp(prefix=f".{out.name}.running-", dir=out.parent))
+        remove_abandoned(out)
+        return Path(tempfile.mkdtemp(prefix=f".{out.name}.running-{os.getpid()}@{socket.gethostname()}-",
+                                     dir=out.parent))
     except OSError as exc:
         raise UserError(f"cannot create the output folder {out}: {exc.strerror}") from None
+
+
+def remove_abandoned(out: Path):
+    """Remove the working folders of runs of ``out`` (``.<name>.running-<pid>@<host>-…``,
+    :func:`prepare`) whose process on this host is dead: killed by SIGKILL
+    or the out-of-memory killer, it could not remove its own."""
+    host, start = socket.gethostname(), f".{out.name}.running-"
+    for folder in out.parent.glob(f"{glob.escape(start)}*"):
+        pid, _, where = folder.name[len(start):].rpartition("-")[0].partition("@")
+        if where != host or not pid.isdigit() or _alive(int(pid)):
+            continue
+        log.warning("%s is the working folder of a run (process %s) that ended without removing it: removed",
+                    folder, pid)
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's
+        pass
+    return True
 
 
 def install(work: Path, out: Path, converged: bool):
@@ -271,6 +299,19 @@ def write_fields(problem, out: Path, lambda_c):
         x[:] = reference
 
 
+def _unused_petsc_options(solver, case, results, comm):
+    """The user's options ([solver.petsc], -fibrousx_… on the command line)
+    that the solver never read, likely misspelt: in results.json and the log."""
+    from fibrousx import petsc_options
+
+    unused = petsc_options.unused(solver.prefix, {**case.petsc_options, **solver.options_from_command_line})
+    if unused:
+        results["petsc_options_unused"] = unused
+        if comm.rank == 0:
+            log.warning("[%s] PETSc did not use the option(s) %s (misspelt, or not for this solver?)", case.name,
+                        ", ".join(f"-{petsc_options.PREFIX}{name}" for name in unused))
+
+
 def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=None) -> dict:
     """Solve ``case`` and write its results into ``out``; returns the results.
     ``on_converged(problem, results)`` may post-process the converged state.
@@ -287,6 +328,7 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
 
     def finish():  # every rank reaches it
         if problem is not None:
+            _unused_petsc_options(problem.solver, case, results, comm)
             problem.solver.destroy()
         results["seconds"] = time.perf_counter() - tic
         results["newton_iterations"] = sum(s["iterations"] for s in results["steps"])

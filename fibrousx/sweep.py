@@ -49,7 +49,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
-from fibrousx import errors, validation
+from fibrousx import errors, petsc_options, validation
 from fibrousx.case import SECTIONS, Case, CaseError, section_keys
 from fibrousx.errors import UserError
 from fibrousx.results import UnreadableResults, atomic_write_text, is_censored, read_document, read_status
@@ -173,6 +173,12 @@ def expand(study: dict) -> list[tuple[str, dict, dict]]:
     if twice:
         raise CaseError(f"study: more than one case is named {', '.join(map(repr, twice))}; give each entry "
                         "of [[cases]] its own name and each grid key distinct values (no two cases of the same name)")
+    folded: dict[str, str] = {}
+    for name in names:
+        other = folded.setdefault(name.casefold(), name)
+        if other != name:
+            raise CaseError(f"study: the cases {other!r} and {name!r} differ only in upper and lower case, so their "
+                            "folders collide on a case-insensitive file system (macOS, Windows); rename one")
     return out
 
 
@@ -292,9 +298,13 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
     from mpi4py import MPI
 
     out = Path(out)
-    cases = expand(study)
-    folders = {name: case_folder(out, name) for name, _, _ in cases}
+    if ranks_per_case > MPI.COMM_WORLD.size:
+        raise UserError(f"{ranks_per_case} ranks per case (--ranks-per-case, or the study's [sweep] ranks_per_case) "
+                        f"is more than the {MPI.COMM_WORLD.size} rank(s) of this run: run under mpirun -n "
+                        f"{ranks_per_case} or more, or give fewer ranks per case")
     comm = MPI.COMM_WORLD
+    cases = agree(comm, lambda: expand(study))  # a bad case (a data file unreadable on one rank) stops every rank
+    folders = {name: case_folder(out, name) for name, _, _ in cases}
     with contextlib.ExitStack() as stack:
         agree(comm, lambda: stack.enter_context(_locked(out)), root_only=True)
         stack.enter_context(log_file(out / "sweep.log", comm, logging.INFO))  # each case's steps: in its run.log
@@ -315,15 +325,17 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
                      root_only=True)
 
 
-def _start_worker(parent, out):
+def _start_worker(parent, out, options):
     """A worker's initializer: it gets SIGTERM when the sweep's process ends,
     however it ends (Linux prctl PR_SET_PDEATHSIG); idle, SIGTERM ends it and
     Ctrl-C is the sweep's to handle (:func:`_run_case` for a running case).
-    Its stray output (a library's warning, an interrupt's trace) goes to
-    ``OUT/.workers/<pid>.log``, not into the sweep's."""
+    It takes the sweep's PETSc ``options`` (``-fibrousx_…`` on the command
+    line).  Its stray output (a library's warning, an interrupt's trace) goes
+    to ``OUT/.workers/<pid>.log``, not into the sweep's."""
     ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
     if os.getppid() != parent:  # the sweep ended before prctl
         os._exit(1)
+    petsc_options.insert(options)
     logs = Path(out) / ".workers"
     logs.mkdir(exist_ok=True)
     fd = os.open(logs / f"{os.getpid()}.log", os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
@@ -371,7 +383,7 @@ def _pool(cases, out, workers, fields, finish):
     ctx = multiprocessing.get_context("spawn")
     unfinished = []
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_start_worker,
-                              initargs=(os.getpid(), str(out)))
+                              initargs=(os.getpid(), str(out), petsc_options.given()))
     try:
         futures = {pool.submit(_run_case, name, d, str(out), fields): (name, d) for name, d in cases}
         for future in as_completed(futures):
@@ -430,7 +442,7 @@ def _run_in_processes(todo, out, workers, fields, n_cases, t0):
 def _run_on_subcommunicators(todo, out, ranks_per_case, fields, comm):
     from fibrousx.run import run as run_case
 
-    k = max(1, min(ranks_per_case, comm.size))
+    k = ranks_per_case
     groups = comm.size // k
     color = min(comm.rank // k, groups - 1)
     sub = comm.Split(color, comm.rank)
