@@ -8,6 +8,22 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def gather_triangulation(comm, points, triangles, *values):
+    """One triangulation on rank 0 from each rank's part (a plot must not
+    draw rank 0's cells alone): vertices (N, d) and triangles (M, 3) into
+    them, renumbered, and per-vertex or per-triangle ``values`` in the same
+    order; None on the other ranks.  Vertices shared by two ranks appear
+    once per rank, which changes no drawing."""
+    import numpy as np
+
+    parts = comm.gather((points, triangles, values), root=0)
+    if comm.rank:
+        return None
+    offsets = np.cumsum([0] + [len(p[0]) for p in parts])
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] + o for p, o in zip(parts, offsets)]),
+            *(np.concatenate([p[2][i] for p in parts]) for i in range(len(values))))
+
+
 def _curves(ax, series, title, xlabel, ylabel, marks, logy, errors=None):
     """Draw ``series`` [(label, x, y, style)] on ``ax``; ``errors`` (one
     array or None per series) as error bars; ``marks`` [(x, label)] as

@@ -57,12 +57,8 @@ def radial_displacement_field(problem, centre=(0.0, 0.0), u0=None, radial_only=F
     ur = u[:, 0] if radial_only else np.einsum("ij,ij->i", rel, u) / np.maximum(np.linalg.norm(rel, axis=1), 1e-300)
     n = mesh.topology.index_map(2).size_local
     tris = V1.dofmap.list[:n]
-    parts = mesh.comm.gather((x, ur / u0, tris), root=0)
-    if mesh.comm.rank:
-        return None
-    offsets = np.cumsum([0] + [len(p[0]) for p in parts])
-    return Field(np.concatenate([p[0] for p in parts]), np.concatenate([p[2] + o for p, o in zip(parts, offsets)]),
-                 np.concatenate([p[1] for p in parts]))
+    gathered = plotting.gather_triangulation(mesh.comm, x, tris, ur / u0)
+    return None if gathered is None else Field(*gathered)
 
 
 def decay_range(X, u, level) -> Value:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fibrousx import compat, measures
+from fibrousx import compat, measures, plotting
 from fibrousx.results import Censored, Failed, StudyResult, Value, value
 from fibrousx.studies import Solved, failures, near, solve, study_file, sweep_cases
 
@@ -39,12 +39,15 @@ class AlignedField:
     largest_stretch: np.ndarray
 
 
-def aligned_field(problem) -> AlignedField:
-    """The largest principal stretch per cell, for the contours (this rank's cells)."""
+def aligned_field(problem) -> AlignedField | None:
+    """The largest principal stretch per cell, for the contours: every
+    rank's cells, gathered on rank 0 (None on the others)."""
     C, _ = measures.cell_states(problem)
     lam, _ = measures.principal_state(C)
     mesh = problem.mesh.mesh
-    return AlignedField(mesh.geometry.x[:, :2], compat.geometry_dofmap(mesh)[: len(lam), :3], lam[:, 0])
+    gathered = plotting.gather_triangulation(mesh.comm, mesh.geometry.x[:, :2],
+                                             compat.geometry_dofmap(mesh)[: len(lam), :3], lam[:, 0])
+    return None if gathered is None else AlignedField(*gathered)
 
 
 @dataclasses.dataclass
@@ -189,8 +192,6 @@ def plot_panels(path, panels: dict[str, Panel], extent=20.0):
 
 def plot_reach(path, curves: dict[str, Reach], title):
     """X_t/R against the volume contraction, one line per group (error bars where estimated)."""
-    from fibrousx import plotting
-
     series = [(label, r.contraction, r.X_t, "o-") for label, r in curves.items()]
     plotting.stress_strain(path, series, title=title, xlabel="volume contraction", ylabel="X_t / R",
                            errors=[r.X_t_error for r in curves.values()])

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fibrousx import compat, measures
+from fibrousx import compat, measures, plotting
 from fibrousx.results import Failed, StudyResult, Value, value
 from fibrousx.studies import failures, solve, study_file
 
@@ -95,12 +95,15 @@ def line_between(problem, start, stop, samples=100):
                 float(cos[aligned].mean()) if aligned.any() else float("nan"))
 
 
-def _strain_field(problem):
+def _strain_field(problem) -> StrainField | None:
+    """Every rank's cells, gathered on rank 0 (None on the others)."""
     C, mid = measures.cell_states(problem)
     lam, N = measures.principal_state(C)
     mesh = problem.mesh.mesh
-    return StrainField(mesh.geometry.x[:, :2], compat.geometry_dofmap(mesh)[: len(lam), :3], lam[:, 0] - 1, mid,
-                       N[:, :2])
+    gathered = plotting.gather_triangulation(mesh.comm, mesh.geometry.x[:, :2],
+                                             compat.geometry_dofmap(mesh)[: len(lam), :3], lam[:, 0] - 1, mid,
+                                             N[:, :2])
+    return None if gathered is None else StrainField(*gathered)
 
 
 def surface_field(problem, nx=97, ny=49):
