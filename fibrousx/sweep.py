@@ -53,7 +53,7 @@ from fibrousx import errors, petsc_options, validation
 from fibrousx.case import SECTIONS, Case, CaseError, section_keys
 from fibrousx.errors import UserError
 from fibrousx.results import UnreadableResults, atomic_write_text, is_censored, read_document, read_status
-from fibrousx.run import agree, case_folder, log_file, record
+from fibrousx.run import agree, case_folder, log_file, record, remove_abandoned
 
 log = logging.getLogger(__name__)
 
@@ -311,7 +311,10 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
 
         def todo_list():  # one rank decides, so every rank runs the same cases
             atomic_write_text(out / "study.json", json.dumps(study, indent=2, default=str))
-            return [(name, d) for name, _, d in cases if not _finished(folders[name], d)]
+            todo = [(name, d) for name, _, d in cases if not _finished(folders[name], d)]
+            for name, _ in todo:  # said here, in sweep.log (a worker has no log before its run's)
+                remove_abandoned(folders[name])
+            return todo
 
         todo = agree(comm, todo_list, root_only=True)
         t0 = time.perf_counter()

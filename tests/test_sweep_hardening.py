@@ -47,3 +47,23 @@ def test_sweep_workers_take_the_command_lines_petsc_options(tmp_path):
     res = json.loads((tmp_path / "out" / "c" / "results.json").read_text())
     assert res["petsc_options_from_command_line"] == {"snes_max_it": "1"}
     assert res["status"] == "failed" and "load stepping stopped" in res["error"]
+
+
+def test_a_resumed_sweep_removes_a_dead_runs_working_folder(tmp_path):
+    """A case whose worker was SIGKILLed left `.c.running-<pid>@<host>-…`
+    (here: the folder of a process that has ended); the resumed sweep says
+    so in sweep.log and removes it, and runs the case."""
+    import os
+    import subprocess
+    import sys
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    pid = int(dead.stdout)
+    out = tmp_path / "out"
+    stale = out / f".c.running-{pid}@{os.uname().nodename}-abcd1234"
+    stale.mkdir(parents=True)
+    rows = sweep.run({"name": "s", "base": base(), "cases": [{"name": "c"}]}, out, workers=1)
+    assert [r["status"] for r in rows] == ["converged"]
+    assert not stale.exists() and not list(out.glob(".c.running-*"))
+    assert (f"{stale} is the working folder of a run (process {pid}) that ended without removing it: removed"
+            in (out / "sweep.log").read_text())
