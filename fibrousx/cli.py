@@ -413,20 +413,27 @@ def build_parser():
     sub = p.add_subparsers(dest="command", required=True)
 
     c = sub.add_parser("curve", help="material-point stress-strain curve (CSV and PNG)")
-    c.add_argument("--preset", choices=("fig1c", "fig1d"), help="a parameter set of the paper")
+    c.add_argument("--preset", choices=("fig1c", "fig1d"), help="a FibrousWang parameter set of the paper")
     c.add_argument("--material", help="material class (default FibrousWang)")
-    c.add_argument("--set", action="append", metavar="NAME=VALUE", help="a material parameter, e.g. chi=50")
-    c.add_argument("--mode", choices=("uniaxial", "shear"), default="uniaxial")
-    c.add_argument("--measure", choices=("nominal", "cauchy"), default="nominal")
-    c.add_argument("--max-strain", type=_number(), default=0.3, help="largest strain (uniaxial: > -1)")
-    c.add_argument("--points", type=_number(int, lo=2, hi=100_000), default=61)
-    c.add_argument("--out", default="output/curve")
+    c.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="a material parameter, e.g. chi=50 (moduli in kPa, or any one stress unit)")
+    c.add_argument("--mode", choices=("uniaxial", "shear"), default="uniaxial",
+                   help="uniaxial tension (lateral faces free) or simple shear (default uniaxial)")
+    c.add_argument("--measure", choices=("nominal", "cauchy"), default="nominal",
+                   help="stress written and drawn (default nominal), in the moduli's unit")
+    c.add_argument("--max-strain", type=_number(), default=0.3,
+                   help="largest strain, or shear γ (default 0.3; uniaxial: > -1)")
+    c.add_argument("--points", type=_number(int, lo=2, hi=100_000), default=61,
+                   help="strain points from 0 to --max-strain (default 61)")
+    c.add_argument("--out", default="output/curve", help="output folder (default output/curve)")
     c.set_defaults(func=cmd_curve)
 
     f = sub.add_parser("fit", help="fit FibrousWang parameters to stress-strain CSV data")
-    f.add_argument("--uniaxial", action="append", metavar="CSV", help="uniaxial data (columns strain, stress)")
+    f.add_argument("--uniaxial", action="append", metavar="CSV",
+                   help="uniaxial data (columns strain, stress; the stress in the unit the moduli come out in)")
     f.add_argument("--shear", action="append", metavar="CSV", help="simple-shear data (columns strain, stress)")
-    f.add_argument("--measure", choices=("nominal", "cauchy"), default="nominal")
+    f.add_argument("--measure", choices=("nominal", "cauchy"), default="nominal",
+                   help="the stress measure of the data (default nominal)")
     f.add_argument("--free", help="comma-separated parameters to fit (default lambda_c,chi,m less those fixed)")
     f.add_argument("--fix", action="append", metavar="NAME=VALUE", help="a fixed parameter, e.g. E_b=2")
     f.add_argument("--initial", action="append", metavar="NAME=VALUE", help="a starting value")
@@ -464,8 +471,11 @@ def build_parser():
     w = sub.add_parser("sweep", help="run every case of a study (grid or list), resumable; writes table.csv")
     w.add_argument("study", help="STUDY.toml")
     w.add_argument("--out", help="output folder (default output/<study name>)")
-    w.add_argument("--workers", type=COUNT, help="concurrent cases on this machine (default 2)")
-    w.add_argument("--ranks-per-case", type=COUNT, help="under mpirun: ranks of each case's sub-communicator")
+    w.add_argument("--workers", type=COUNT,
+                   help="concurrent cases on this machine (default the study's [sweep] workers, else 2)")
+    w.add_argument("--ranks-per-case", type=COUNT,
+                   help="under mpirun: ranks of each case's sub-communicator, at most the mpirun's "
+                        "(default the study's [sweep] ranks_per_case, else 1)")
     w.add_argument("--fields", action="store_true", help="also write each case's ParaView files")
     w.add_argument("--quick", action="store_true", help="apply the study's [quick] overrides")
     w.set_defaults(func=cmd_sweep)
@@ -478,7 +488,7 @@ def build_parser():
 
     r = sub.add_parser("reproduce", help="reproduce a figure of the paper (all: every figure and the report)")
     r.add_argument("target", choices=(*STUDIES, "all", "main"))
-    r.add_argument("--out", default="output")
+    r.add_argument("--out", default="output", help="output folder, one sub-folder per figure (default output)")
     r.add_argument("--quick", action="store_true", help="coarse meshes: minutes instead of the full resolution")
     r.set_defaults(func=cmd_reproduce)
     return p
