@@ -325,8 +325,8 @@ def cmd_network_generate(args):
 
 
 def _network_tests(args, modes):
-    """(network, section, layer thickness, output folder, curves of ``modes``):
-    the window tests of ``network load`` and ``network fit``."""
+    """The window tests ``modes`` of ``network load`` and ``network fit``:
+    (the layer thickness, µm, the output folder, each mode's curve)."""
     from fibrousx.network import defaults, io, loading
     from fibrousx.solver import ConvergenceError
 
