@@ -41,6 +41,7 @@ from scipy.optimize import brentq
 
 from fibrousx import compat, measures
 from fibrousx.results import censored, is_censored
+from fibrousx.sampling import locate
 
 #: Samples along a ray that bracket its first crossing (a gap in the level set
 #: shorter than length/SAMPLES can be missed).
@@ -120,10 +121,12 @@ class Ray:
         return self.start + np.outer(s, self.direction)
 
 
-def boundary_facets(mesh, facets=None):
+def boundary_facets(mesh, facets=None, curved=False):
     """Vertex coordinates (K, tdim, gdim) of the given local facets, or of
     every exterior facet, gathered from all ranks (straight facets through
-    the vertices of curved ones)."""
+    the vertices of curved ones); ``curved``: all the facets' geometry
+    nodes (K, nodes, gdim), a quadratic triangle's as (v0, v1, v2, m12,
+    m02, m01), mᵢⱼ the node on the edge vᵢvⱼ (:func:`ray_surface_crossings`)."""
     tdim = mesh.topology.dim
     fdim = tdim - 1
     mesh.topology.create_connectivity(fdim, tdim)
@@ -132,8 +135,17 @@ def boundary_facets(mesh, facets=None):
     owned = np.asarray(facets, dtype=np.int32)
     owned = owned[owned < mesh.topology.index_map(fdim).size_local]
     gdim = mesh.geometry.dim
-    coords = mesh.geometry.x[compat.entity_nodes(mesh, fdim, owned)[:, :tdim]][..., :gdim]
-    return np.concatenate(mesh.comm.allgather(coords))
+    nodes = compat.entity_nodes(mesh, fdim, owned)
+    coords = mesh.geometry.x[nodes if curved else nodes[:, :tdim]][..., :gdim]
+    if curved and coords.shape[1] == 6:  # a quadratic triangle: each edge node to its edge's place
+        vertex = coords[:, :3]
+        middles = np.stack([(vertex[:, j] + vertex[:, k]) / 2 for j, k in ((1, 2), (0, 2), (0, 1))], axis=1)
+        nearest = np.linalg.norm(coords[:, 3:, None] - middles[:, None], axis=-1).argmin(axis=1)  # node → edge
+        edge_nodes = np.empty_like(coords[:, 3:])
+        np.put_along_axis(edge_nodes, nearest[..., None], coords[:, 3:], axis=1)
+        coords = np.concatenate([vertex, edge_nodes], axis=1)
+    gathered = [c for c in mesh.comm.allgather(coords) if len(c)]  # a rank without facets has no nodes' shape
+    return np.concatenate(gathered) if gathered else coords
 
 
 def ray_facet_crossings(origin, direction, facets, eps=1e-9):
@@ -163,6 +175,61 @@ def ray_facet_crossings(origin, direction, facets, eps=1e-9):
         t = np.einsum("ij,ij->i", e2[ok], qvec) / det[ok]
         t = t[(u >= -eps) & (v >= -eps) & (u + v <= 1 + eps)]
     return np.sort(t[t > eps])
+
+
+def _quadratic_triangle(xi, eta, nodes):
+    """Position (K, gdim) and tangents ∂x/∂ξ, ∂x/∂η of the quadratic
+    triangles ``nodes`` (K, 6, gdim; :func:`boundary_facets` with
+    ``curved``) at reference points (ξ, η) (K,)."""
+    L = np.stack([1 - xi - eta, xi, eta])  # barycentric coordinates (3, K)
+    shape = np.concatenate([L * (2 * L - 1), 4 * np.stack([L[1] * L[2], L[0] * L[2], L[0] * L[1]])])
+    dL = np.array([[-1.0, 1.0, 0.0], [-1.0, 0.0, 1.0]])  # ∂L/∂(ξ, η)
+    pairs = ((1, 2), (0, 2), (0, 1))
+    dshape = np.stack([np.concatenate([d[:, None] * (4 * L - 1),
+                                       4 * np.stack([d[j] * L[k] + d[k] * L[j] for j, k in pairs])])
+                       for d in dL])  # (2, 6, K)
+    return (np.einsum("nk,knd->kd", shape, nodes), np.einsum("nk,knd->kd", dshape[0], nodes),
+            np.einsum("nk,knd->kd", dshape[1], nodes))
+
+
+def ray_surface_crossings(origin, direction, facets, iterations=20, tol=1e-12):
+    """Distances t > 0 (sorted) at which the ray origin + t·direction
+    crosses the mesh's own boundary ``facets`` (:func:`boundary_facets`):
+    straight facets by :func:`ray_facet_crossings`; quadratic triangles
+    (a P2 geometry, whose faces bulge off the plane of their vertices by
+    O(h²/R)) by Newton's method on x(ξ, η) = origin + t·direction from the
+    crossing of the straight triangle, for every triangle whose straight
+    crossing lies within a quarter of its reference triangle beyond its
+    edges (the curved crossing can fall in a neighbour's)."""
+    if facets.shape[1] != 6:
+        return ray_facet_crossings(origin, direction, facets)
+    o, d = np.asarray(origin, dtype=float), np.asarray(direction, dtype=float)
+    p0, e1, e2 = facets[:, 0], facets[:, 1] - facets[:, 0], facets[:, 2] - facets[:, 0]
+    pvec = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, pvec)
+    ok = np.abs(det) > 1e-9 * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    inv = np.where(ok, 1 / np.where(ok, det, 1.0), 0.0)
+    tvec = o - p0
+    xi = np.einsum("ij,ij->i", tvec, pvec) * inv
+    qvec = np.cross(tvec, e1)
+    eta = qvec @ d * inv
+    t = np.einsum("ij,ij->i", e2, qvec) * inv
+    near = ok & (xi >= -0.25) & (eta >= -0.25) & (xi + eta <= 1.25)
+    nodes, xi, eta, t = facets[near], xi[near], eta[near], t[near]
+    scale = np.linalg.norm(e1[near], axis=1)
+    for _ in range(iterations):
+        x, dxi, deta = _quadratic_triangle(xi, eta, nodes)
+        residual = x - o - t[:, None] * d
+        jacobian = np.stack([dxi, deta, np.broadcast_to(-d, dxi.shape)], axis=-1)
+        step = -np.einsum("kij,kj->ki", np.linalg.pinv(jacobian), residual)  # pinv: a tangent ray stops, not raises
+        xi, eta, t = xi + step[:, 0], eta + step[:, 1], t + step[:, 2]
+        if np.all(np.abs(step) <= tol * np.maximum(1.0, np.abs(t))[:, None]):
+            break
+    x = _quadratic_triangle(xi, eta, nodes)[0]
+    converged = np.linalg.norm(x - o - t[:, None] * d, axis=1) <= 1e-9 * scale
+    eps = 1e-9
+    hit = converged & (xi >= -eps) & (eta >= -eps) & (xi + eta <= 1 + eps) & (t > eps)
+    return np.sort(t[hit])
 
 
 def _segment_distances(points, a, b):
@@ -198,28 +265,60 @@ def distance_to_facets(points, facets):
     return np.where(inside, np.abs(height), edges).min(axis=1)
 
 
-def ray_through_matrix(problem, direction, boundary=None):
+def _located(mesh, origin, direction, t):
+    """The first of the distances ``t`` along the ray at which DOLFINx
+    locates a point in the mesh.  A quadratic cell face bulges beyond the
+    convex hull of its nodes (by a third of its edge nodes' offset at its
+    centre), and DOLFINx finds a point's cell in that hull: a point on the
+    curved surface itself can be in no cell it finds."""
+    points = np.asarray(origin, dtype=float) + np.outer(t, direction)
+    inside = np.setdiff1d(np.arange(len(t)), locate(mesh, points)[3])
+    if len(inside) == 0:
+        raise ValueError(f"the ray from {tuple(origin)} along {tuple(direction)} does not enter the mesh "
+                         f"within {t[-1] - t[0]:.3g} of the cell surface")
+    return float(t[inside[0]])
+
+
+def _entry(mesh, origin, direction, t):
+    """The ray's entry into the matrix at its crossing ``t`` with the curved
+    cell surface, moved on by at most 1e-2 t into the cells DOLFINx finds
+    (:func:`_located`)."""
+    return _located(mesh, origin, direction, t * (1 + np.concatenate([[0.0], np.geomspace(1e-9, 1e-2, 15)])))
+
+
+def ray_facets(problem):
+    """The facets a ray through the matrix crosses, gathered from all ranks:
+    (the exterior facets other than the cell's, straight; the cell's,
+    curved ones with all their nodes: :func:`boundary_facets`)."""
+    mesh = problem.mesh.mesh
+    cell = problem.mesh.facets("cell")
+    mesh.topology.create_connectivity(mesh.topology.dim - 1, mesh.topology.dim)
+    others = np.setdiff1d(dolfinx.mesh.exterior_facet_indices(mesh.topology), cell)
+    return boundary_facets(mesh, others), boundary_facets(mesh, cell, curved=True)
+
+
+def ray_through_matrix(problem, direction, facets=None):
     """The :class:`Ray` from the cell centre along ``direction``: from the
     cell surface (analytic for a spheroidal cell, else the first crossing
-    with the cell-interface facets) to the next boundary facet
-    (``boundary``: :func:`boundary_facets` of the mesh, if already
-    gathered)."""
+    with the mesh's own cell-interface facets, curved ones included:
+    :func:`ray_surface_crossings`) to the next crossing of a boundary facet,
+    the cell's again or any other (``facets``: :func:`ray_facets`, if
+    already gathered)."""
     mesh = problem.mesh.mesh
     centre = np.asarray(problem.cell_centre, dtype=float)
     d = np.asarray(direction, dtype=float)
     d = d / np.linalg.norm(d)
     geo = problem.geometry
-    if boundary is None:
-        boundary = boundary_facets(mesh)
+    others, cell = ray_facets(problem) if facets is None else facets
+    crossings = ray_surface_crossings(centre, d, cell)
     if getattr(geo, "a", None) is not None and getattr(geo, "b", None) is not None:  # spheroid (x/a)² + (z/b)² = 1
         offset = 1.0 / np.sqrt(np.sum(d[:-1] ** 2) / geo.a**2 + d[-1] ** 2 / geo.b**2)
     else:
-        crossings = ray_facet_crossings(centre, d, boundary_facets(mesh, problem.mesh.facets("cell")))
         if len(crossings) == 0:
             raise ValueError(f"the ray from the cell centre along {tuple(d)} does not cross the cell surface")
-        offset = float(crossings[0])
-    scale = float(np.ptp(boundary.reshape(-1, boundary.shape[-1]), axis=0).max())
-    ends = ray_facet_crossings(centre, d, boundary)
+        offset = _entry(mesh, centre, d, float(crossings[0]))
+    scale = float(np.ptp(others.reshape(-1, others.shape[-1]), axis=0).max())
+    ends = np.sort(np.concatenate([ray_facet_crossings(centre, d, others), crossings]))
     ends = ends[ends > offset + 1e-9 * scale]
     if len(ends) == 0:
         raise ValueError(f"the ray from the cell centre along {tuple(d)} does not leave the mesh")
@@ -308,9 +407,9 @@ def region_reach(problem, lambda_c, directions=None, degree=None, samples=SAMPLE
     field = largest_stretch(problem, degree) if field is None else field
     mesh = field.function_space.mesh
     tree = dolfinx.geometry.bb_tree(mesh, mesh.topology.dim)
-    boundary = boundary_facets(mesh)
+    facets = ray_facets(problem)
     directions = default_directions(problem) if directions is None else np.asarray(directions, dtype=float)
-    rays = [ray_through_matrix(problem, d, boundary) for d in directions]
+    rays = [ray_through_matrix(problem, d, facets) for d in directions]
     t = np.linspace(0.0, 1.0, samples)
     values = measures.point_values(field, np.concatenate([r.points(t * r.length) for r in rays]), tree)
     values = values[:, 0].reshape(len(rays), samples)
@@ -338,15 +437,35 @@ def region_reach(problem, lambda_c, directions=None, degree=None, samples=SAMPLE
     return {"from_centre": float(best), "direction": rays[where].direction.tolist(), "rays": len(rays)}
 
 
+def profile_ray(problem, name) -> Ray:
+    """The geometry's profile line ``name`` as a :class:`Ray` through the
+    mesh: from its start on the cell surface, except for a cell without an
+    analytic surface (a remeshed surface file: its mesh's surface lies up to
+    O(h_cell²/R) off the file's), where it starts at the crossing of the
+    line with the mesh's own cell facets nearest the file's surface
+    (:func:`ray_surface_crossings`); ``offset``: the start's distance from
+    the cell centre."""
+    start, direction, length = (np.asarray(v, dtype=float) for v in problem.geometry.profile_lines()[name])
+    centre = np.asarray(problem.cell_centre, dtype=float)
+    geo = problem.geometry
+    if getattr(geo, "a", None) is None or getattr(geo, "b", None) is None:
+        origin = start - float(np.dot(start - centre, direction)) * direction  # the line's foot nearest the centre
+        cell = boundary_facets(problem.mesh.mesh, problem.mesh.facets("cell"), curved=True)
+        crossings = ray_surface_crossings(origin, direction, cell)
+        if len(crossings):
+            s = float(np.dot(start - origin, direction))
+            t = _entry(problem.mesh.mesh, origin, direction, float(crossings[np.argmin(np.abs(crossings - s))]))
+            start, length = origin + t * direction, length - (t - s)
+    return Ray(start, direction, float(length) * (1 - 1e-9), float(np.linalg.norm(start - centre)))
+
+
 def sensing_distance(problem, name=None, level=0.1, samples=SAMPLES):
     """X_c (NOTES 11) along the geometry's profile line ``name`` (default its
     first): where u·e/u0 (u0 that component at the line's start on the cell)
     first falls to ``level``, by brentq on the displacement field; distance
     from the centre (as :func:`fibrousx.measures.sensing_distance`), None if
     u0 = 0, censored beyond the line's end."""
-    lines = problem.geometry.profile_lines()
-    start, direction, length = (np.asarray(v, dtype=float) for v in lines[name or next(iter(lines))])
-    ray = Ray(start, direction, float(length) * (1 - 1e-9), float(np.linalg.norm(start - problem.cell_centre)))
+    ray = profile_ray(problem, name or next(iter(problem.geometry.profile_lines())))
     mesh = problem.mesh.mesh
     tree = dolfinx.geometry.bb_tree(mesh, mesh.topology.dim)
     along = lambda s: measures.point_values(problem.u, ray.points(s), tree) @ direction  # noqa: E731

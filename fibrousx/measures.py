@@ -14,7 +14,6 @@ import math
 
 import dolfinx
 import dolfinx.fem
-import dolfinx.geometry
 import numpy as np
 from mpi4py import MPI
 
@@ -28,7 +27,10 @@ from fibrousx.stress import first_piola
 def point_values(f, points, tree=None):
     """Values of Function ``f`` at reference ``points`` (N, gdim), on every rank
     (each point in its owning cell, :func:`fibrousx.sampling.locate`);
-    ``tree``: the mesh's cell bounding-box tree, if the caller keeps one."""
+    ``tree``: the mesh's cell bounding-box tree, if the caller keeps one.
+    A point that lies in the hull of a curved (P2) cell's nodes but outside
+    the cell, where the cell's pull-back does not converge, is nan (on the
+    rank that holds it, so no rank leaves the collective reduction)."""
     mesh = f.function_space.mesh
     pts, local_cell, held, outside = locate(mesh, points, tree)
     if len(outside):
@@ -37,7 +39,14 @@ def point_values(f, points, tree=None):
     values = np.zeros((len(points), size))
     sel = np.flatnonzero(held)
     if len(sel):
-        values[sel] = f.eval(pts[sel], local_cell[sel]).reshape(len(sel), -1)
+        try:
+            values[sel] = f.eval(pts[sel], local_cell[sel]).reshape(len(sel), -1)
+        except RuntimeError:  # a curved cell's pull-back (Newton) failed for a point in its hull, not in it
+            for i in sel:
+                try:
+                    values[i] = f.eval(pts[i : i + 1], local_cell[i : i + 1]).ravel()
+                except RuntimeError:
+                    values[i] = np.nan
     return mesh.comm.allreduce(values, op=MPI.SUM)
 
 
@@ -74,18 +83,14 @@ def axis_points(problem, axis, X):
 
 def line_profile(problem, name, samples=200):
     """Distances X from the cell centre along a profile line of the geometry
+    (from the mesh's own cell surface: :func:`fibrousx.level_sets.profile_ray`)
     and the displacement component along the line there."""
-    start, direction, length = (np.asarray(v, dtype=float) for v in problem.geometry.profile_lines()[name])
-    s = length * np.linspace(0, 1, samples) ** 2 * (1 - 1e-9)  # dense near the cell
-    pts = start + np.outer(s, direction)
-    # a surface read from a file is remeshed, so the line's first samples
-    # (within ~1e-3 R of the file's surface) may fall in the cavity: start at the first in the gel
-    mesh = problem.mesh.mesh
-    tree = dolfinx.geometry.bb_tree(mesh, mesh.topology.dim)
-    first = np.setdiff1d(np.arange(samples), locate(mesh, pts, tree)[3])[0]
-    s, pts = s[first:], pts[first:]
-    u = point_values(problem.u, pts, tree) @ direction
-    return np.linalg.norm(start - np.asarray(problem.cell_centre)) + s, u
+    from fibrousx.level_sets import profile_ray  # level_sets evaluates through this module
+
+    ray = profile_ray(problem, name)
+    s = ray.length * np.linspace(0, 1, samples) ** 2  # dense near the cell
+    u = point_values(problem.u, ray.points(s)) @ ray.direction
+    return ray.offset + s, u
 
 
 def displacement_profile(problem, axis, X):

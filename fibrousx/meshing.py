@@ -123,6 +123,7 @@ def generate(geometry, path: Path):
         gmsh.model.mesh.generate(geometry.dim)
         if geometry.order > 1:
             gmsh.model.mesh.setOrder(geometry.order)
+            geometry.place_high_order_nodes(gmsh)
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
         gmsh.write(str(tmp))
         os.replace(tmp, path)

@@ -176,6 +176,10 @@ class Geometry:
         for opt in ("MeshSizeExtendFromBoundary", "MeshSizeFromPoints", "MeshSizeFromCurvature"):
             gmsh.option.setNumber(f"Mesh.{opt}", 0)
 
+    def place_high_order_nodes(self, gmsh):
+        """Called after gmsh's ``setOrder``: a geometry whose curved
+        boundaries gmsh cannot place its edge nodes on moves them here."""
+
     def name_groups(self, gmsh, groups, volume):
         """One physical group per :class:`Boundary` record, named and tagged
         by it (``groups``: name → gmsh entities), and the matrix region."""

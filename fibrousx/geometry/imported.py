@@ -267,6 +267,39 @@ class ImportedCell(Geometry):
         geo.synchronize()
         self.size_field(gmsh, cell, 2)
         self.name_groups(gmsh, {"cell": cell, **faces}, [volume])
+        gmsh.option.setNumber("Mesh.SecondOrderLinear", 1)  # edge nodes straight: place_high_order_nodes curves them
+
+    def place_high_order_nodes(self, gmsh):
+        """The edge nodes of the cell's quadratic triangles at the point of
+        the file's surface nearest to the edge's midpoint (and the ball's on
+        the sphere, radially).  gmsh's own placement, through the
+        parametrisation ``createGeometry`` gives each patch of a discrete
+        surface, puts some of them up to 1.2 edge lengths off their edge (a
+        spheroid STL at h_cell 0.35R), so that the cells there fold and
+        DOLFINx's pull-back of points near them does not converge."""
+        tags, x, _ = gmsh.model.mesh.getNodes()
+        where = np.zeros(int(tags.max()) + 1, dtype=np.int64)
+        where[tags.astype(np.int64)] = np.arange(len(tags))
+        x = x.reshape(-1, 3)
+
+        def edge_nodes(tag):
+            """(edge node tags, midpoints of their edges) of a group's 6-node triangles."""
+            nodes = np.concatenate([gmsh.model.mesh.getElementsByType(9, e)[1]
+                                    for e in gmsh.model.getEntitiesForPhysicalGroup(2, tag)]).astype(np.int64)
+            nodes = nodes.reshape(-1, 6)  # gmsh's order: v0, v1, v2, m01, m12, m20
+            mid = np.concatenate([nodes[:, 3 + k] for k in range(3)])
+            ends = np.concatenate([nodes[:, [k, (k + 1) % 3]] for k in range(3)])
+            mid, first = np.unique(mid, return_index=True)
+            return mid, x[where[ends[first]]].mean(axis=1)
+
+        moves = [(*edge_nodes(CELL.tag), self.cell_surface.closest_points)]
+        if self.gel == "sphere":
+            c = np.asarray(self.cell_centre)
+            moves.append((*edge_nodes(OUTER_SPHERE.tag),
+                          lambda m: c + self.L * (m - c) / np.linalg.norm(m - c, axis=1, keepdims=True)))
+        for mid, midpoint, project in moves:
+            for tag, point in zip(mid, project(midpoint)):
+                gmsh.model.mesh.setNode(int(tag), point.tolist(), [])
 
     def _cell_patches(self, gmsh) -> list:
         """The cell's triangles as a discrete surface, classified into patches

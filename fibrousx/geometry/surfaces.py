@@ -261,6 +261,16 @@ class TriangulatedSurface:
 
         meshio.write_points_cells(str(path), self.vertices, [("triangle", self.faces.astype(np.int32))])
 
+    def closest_points(self, points) -> np.ndarray:
+        """The point of the surface nearest to each of ``points`` (N, 3)
+        (VTK's cell locator, through pyvista)."""
+        import pyvista
+
+        cells = np.column_stack([np.full(len(self.faces), 3), self.faces]).ravel()
+        _, closest = pyvista.PolyData(self.vertices, cells).find_closest_cell(
+            np.asarray(points, dtype=float), return_closest_point=True)
+        return np.asarray(closest).reshape(-1, 3)
+
     def transformed(self, scale=1.0, rotation=None, translation=(0.0, 0.0, 0.0)) -> TriangulatedSurface:
         """The same surface, placed by x ↦ Q (scale·x) + t (a similarity:
         nothing checked changes)."""
