@@ -21,7 +21,8 @@ boundaries, solver), read from TOML or a dict.
                          max_increment, max_elements (the estimated
                          element count allowed, default 10⁶), [solver.petsc]
                          options
-    [measures]           lambda_c (aligned region; default the material's)
+    [measures]           lambda_c (aligned region; default the material's),
+                         error_estimate ("coarser" or "finer": one more solve)
     name                 names the output folder: letters, digits, spaces
                          and _.,=+()- only (default the file's name)
     schema               2: the case-file schema (:mod:`fibrousx.schema`);
@@ -44,6 +45,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fibrousx import error_estimate as estimates
 from fibrousx import loading, validation
 from fibrousx.errors import UserError
 from fibrousx.geometry import GEOMETRIES, Geometry, SpheroidalCell, boundary_conditions
@@ -59,7 +61,7 @@ class CaseError(UserError):
 
 SECTIONS = ("schema", "name", "geometry", "material", "loading", "boundaries", "solver", "measures")
 SOLVER_KEYS = ("degree", "initial_increment", "min_increment", "max_increment", "max_elements", "petsc")
-MEASURES_KEYS = ("lambda_c",)
+MEASURES_KEYS = ("lambda_c", "error_estimate")
 
 #: Default limit on the estimated element count (``[solver] max_elements``):
 #: 400 times the largest mesh of the paper's studies (Fig. 3e, about 2.4e3
@@ -174,6 +176,8 @@ class Case:
     stepping: dict = field(default_factory=dict)
     petsc_options: dict = field(default_factory=dict)
     lambda_c: float | None = None
+    #: "coarser" / "finer": one more solve for an error estimate (:mod:`fibrousx.error_estimate`)
+    error_estimate: str | None = None
     source: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -206,15 +210,19 @@ class Case:
         lambda_c = measures.get("lambda_c", getattr(material, "lambda_c", None))
         if "lambda_c" in measures:
             validation.check("[measures]", "lambda_c", lambda_c, lo=1, error=CaseError)
+        error_estimate = validation.check("[measures]", "error_estimate", measures.get("error_estimate"), str,
+                                          choices=("coarser", "finer"), optional=True, error=CaseError)
         boundaries = _table(d, "boundaries", {})
         _section("boundaries", lambda b: boundary_conditions(geometry, b), boundaries)
         _section("loading", lambda b: contraction.check_case(geometry, b), boundaries)
         if degree == 2 and geometry.order == 1:
             geometry = dataclasses.replace(geometry, order=2)  # curved cell boundary for P2
         _element_guard(geometry, limit)
+        if error_estimate:
+            _element_guard(estimates.other_geometry(geometry, error_estimate, CaseError), limit)
         return cls(name=name, geometry=geometry, material=material, contraction=contraction,
                    boundaries=boundaries, degree=degree, stepping=stepping, petsc_options=petsc,
-                   lambda_c=lambda_c, source=d)
+                   lambda_c=lambda_c, error_estimate=error_estimate, source=d)
 
     @classmethod
     def load(cls, path) -> Case:
@@ -254,4 +262,5 @@ class Case:
             "stepping": self.stepping,
             "petsc_options": self.petsc_options,
             "lambda_c": self.lambda_c,
+            **({"error_estimate": self.error_estimate} if self.error_estimate else {}),  # older hashes kept
         }

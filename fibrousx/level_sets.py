@@ -468,7 +468,7 @@ def sensing_distance(problem, name=None, level=0.1, samples=SAMPLES):
     ray = profile_ray(problem, name or next(iter(problem.geometry.profile_lines())))
     mesh = problem.mesh.mesh
     tree = dolfinx.geometry.bb_tree(mesh, mesh.topology.dim)
-    along = lambda s: measures.point_values(problem.u, ray.points(s), tree) @ direction  # noqa: E731
+    along = lambda s: measures.point_values(problem.u, ray.points(s), tree) @ ray.direction  # noqa: E731
     u0 = float(along(np.zeros(1))[0])
     if u0 == 0:
         return None

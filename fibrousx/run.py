@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from fibrousx import errors, level_sets, measures, mesh_quality, solutions
+from fibrousx import error_estimate, errors, level_sets, measures, mesh_quality, solutions
 from fibrousx.errors import UserError
 from fibrousx.problem import CellProblem
 from fibrousx.results import UnreadableResults, censored, is_censored, read_status, write_json
@@ -323,6 +323,8 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
 
             problem.solve(report=report, **case.stepping)
             results["measures"] = measure(case, problem)
+            if case.error_estimate:
+                results["error_estimate"] = error_estimate.estimate(case, problem, results["measures"], measure)
             if fields:
                 write_fields(problem, work, case.lambda_c)
                 solutions.save(problem, work / "solution.npz")

@@ -56,7 +56,9 @@ def test_region_reach_and_profile_lines_on_the_meshes_where_the_pull_back_failed
     """λ = 1 + 0.1/|x − c|² has the level set λ = 1.04 on the sphere
     |x − c| = √2.5: region_reach finds it (P2 interpolation error only) on
     every ray, and each profile line starts on the mesh's curved cell
-    surface, inside the mesh, with u = x − c there equal to its distance."""
+    surface, inside the mesh, with u = x − c there equal to its distance;
+    for u = (x − c)/|x − c|³ the sensing distance to the level 0.3 along
+    the shortest axis is its start's distance over √0.3."""
     mesh, c = model.mesh.mesh, model.cell_centre
     f = dolfinx.fem.Function(dolfinx.fem.functionspace(mesh, ("Lagrange", 2)))
     f.interpolate(lambda x: 1 + 0.1 / np.sum((x.T - c) ** 2, axis=1))
@@ -73,10 +75,16 @@ def test_region_reach_and_profile_lines_on_the_meshes_where_the_pull_back_failed
         cell = level_sets.boundary_facets(mesh, model.mesh.facets("cell"), curved=True)
         crossing = level_sets.ray_surface_crossings(c, ray.direction, cell)
         gap.append(np.min(np.abs(crossing - ray.offset)))
+    w.interpolate(lambda x: ((x.T - c) / np.sum((x.T - c) ** 2, axis=1)[:, None] ** 1.5).T.copy())
+    X0 = level_sets.profile_ray(model, "axis_3").offset
+    x_c = level_sets.sensing_distance(types.SimpleNamespace(**vars(model), u=w), "axis_3", level=0.3)
+    print(f"X_c {x_c:.4f} (exact {X0 / np.sqrt(0.3):.4f}); ", end="")
     print(f"reach {reach['from_centre']:.4f} (exact {np.sqrt(2.5):.4f}) over {reach['rays']} rays; "
           f"profile starts {max(gap):.2e} R beyond the curved surface")
     # measured: reach errors +0.0285 (spheroid), +0.0204 (sphere), +0.0138 (tif sphere), tolerance 0.06;
     # starts on the curved surface to 6e-16 R, but 2.85e-3 R beyond it on the tif sphere's flattened pole
     # (moved into the cells DOLFINx finds: at most 1e-2 of the distance), tolerance 8e-3 R
     assert abs(error) < 0.06
+    # X_c: measured relative errors 6.4e-3 (spheroid), 1.1e-3 (sphere), 5.6e-3 (tif sphere), tolerance 1.9e-2
+    assert x_c == pytest.approx(X0 / np.sqrt(0.3), rel=1.9e-2)  # u·e/u0 = (X0/X)² falls to 0.3 at X0/√0.3
     assert max(gap) < 8e-3
