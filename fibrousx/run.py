@@ -195,6 +195,18 @@ def measure(case, problem) -> dict:
     return out
 
 
+def units_of(case) -> dict:
+    """The unit of every dimensional number of results.json: lengths (u,
+    coordinates, the mesh's sizes and edge lengths, the cell's shape) in the
+    case's length unit (an ImportedCell's ``unit``: µm or R), stresses in
+    the unit of the material's moduli, forces (F0) in their product, so
+    that µm and kPa give nN; names ending in ``_over_R`` are in the cell's
+    equivalent radius R, ``_over_u0`` in the cell surface's displacement."""
+    length = getattr(case.geometry, "length_unit", None) or "the case's length unit (that of R, h_cell, L)"
+    return {"length": length, "stress": "the unit of the material's moduli (E_b, E_f)",
+            "force": "stress x length^2 (kPa x µm^2 = nN)", "R": case.geometry.R, "R_unit": length}
+
+
 def aligned_region(problem, lambda_c) -> dict:
     """X_t/R (NOTES 10) of a cell in a matrix by root-finding along rays on
     the recovered largest stretch (:mod:`fibrousx.level_sets`): over the
@@ -311,6 +323,7 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
             results["mesh"] = {**problem.mesh.statistics(), "quality": mesh_quality.quality_report(problem.mesh)}
             results["dofs"] = problem.dofs()
             results["load"] = problem.load_report
+            results["units"] = units_of(case)
             log.log(progress, "[%s] %d dofs, %d cells, %d rank(s)", case.name, results["dofs"],
                     results["mesh"]["cells"], comm.size)
 

@@ -168,6 +168,11 @@ class ImportedCell(Geometry):
         return self.cell_surface.equivalent_radius
 
     @property
+    def length_unit(self) -> str:
+        """The name of the case's length unit (results.json's ``units``)."""
+        return {"um": "µm", "R": "R"}[self.unit]
+
+    @property
     def cell_centre(self) -> tuple:
         """The centroid of the enclosed volume (the contraction's centre)."""
         return tuple(float(c) for c in self.cell_surface.centroid)
