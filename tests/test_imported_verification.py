@@ -3,7 +3,8 @@
 analytic mesh) against FullBoxCell's analytic sphere at the same size field
 and both against a refined axisymmetric reference, in the fibrous gel at
 finite strain; a spheroid rotated inside a ball of gel gives the rotated
-solution; an imported cell's mesh family converges at the expected order."""
+solution.  The mesh convergence of an imported cell is
+tests/test_imported_convergence.py."""
 
 import math
 from pathlib import Path
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from fibrousx import gridconvergence, measures
+from fibrousx import measures
 from fibrousx.geometry import AxisymmetricCell, FullBoxCell, ImportedCell
 from fibrousx.loading import Contraction, PrincipalContraction
 from fibrousx.materials import FibrousWang, NeoHookean
@@ -114,25 +115,3 @@ def test_a_spheroid_rotated_in_a_ball_of_gel_gives_the_rotated_solution():
     # the meshed cell's long axis follows Q: measured 1 − |e1'·Q e1| = 1.3e-10, tolerance 4e-10
     assert diff < 7.5e-2
     assert tilt < 4e-10
-
-
-@pytest.mark.slow  # 5.5 min on the shared machine (load 4): three 3D P2 solves
-def test_an_imported_cell_mesh_family():
-    """The sphere STL in a box of half-width 3R, neo-Hookean, 10 % isotropic
-    contraction, P2: three members of one size field (h_cell 0.2R, growth
-    0.3, h_max 0.6, times 1, √2, 2; gridconvergence.scaled); the radial
-    displacement at 1.75R along x.  Measured fine to coarse −0.026341,
-    −0.026852, −0.027034: the differences grow under refinement
-    (ε21 = −5.1e-4, ε32 = −1.8e-4), so no order is observed on this family
-    (the issue asks for ≥ 1.5; not reached: the remeshed discrete surface's
-    error is not yet asymptotic at 0.2R–0.4R).  What holds: the three agree
-    within 2.6 % of |u| (tolerance 7.8 %)."""
-    base = ImportedCell(surface=str(EXAMPLES / "sphere.stl"), unit="R", gel_size=3.0, h_cell=0.2, growth=0.3,
-                        h_max=0.6, order=2)
-    values = []
-    for factor in gridconvergence.FACTORS:
-        p = _solved(gridconvergence.scaled(base, factor), NeoHookean(E_b=1.0, nu=0.3), Contraction.isotropic(0.1))
-        values.append(_radial(p, [np.eye(3)[0]])[0, 1])
-    record = gridconvergence.estimate(values, (math.sqrt(2.0), math.sqrt(2.0)))
-    print(f"u(1.75R) fine to coarse {values}; observed order {record.order:.3g} ({record.reason or 'asymptotic'})")
-    assert (max(values) - min(values)) / abs(values[0]) < 7.8e-2
