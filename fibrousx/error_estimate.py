@@ -121,25 +121,28 @@ def estimate(case, problem, measures: dict, measure) -> dict:
     (``case.error_estimate``), measure it with ``measure(case, problem)``
     (:func:`fibrousx.run.measure`) and return results.json's
     ``error_estimate``: the method, the other mesh's size and dofs, and
-    :func:`two_mesh_errors` of the headline measures."""
+    :func:`two_mesh_errors` of the headline measures.  If the other
+    solve's load stepping fails, the case's own results stand and the
+    estimate says why it has no numbers."""
     from fibrousx.problem import CellProblem
+    from fibrousx.solver import ConvergenceError
 
     factor = FACTORS[case.error_estimate]
     geometry = other_geometry(case.geometry, case.error_estimate)
+    out = {"method": (f"one {case.error_estimate} solve of the case's mesh family (size field x {factor:.4g}); "
+                      "two meshes give no observed order, so each measure's formal order is assumed, with "
+                      f"safety factor {SAFETY_UNVERIFIED:g}"),
+           "other_mesh": {"h_cell": geometry.h_cell, "growth": geometry.growth, "h_max": geometry.h_max}}
     own = headline(measures)
     other = CellProblem(geometry, case.material, case.contraction, degree=case.degree, boundaries=case.boundaries,
                         comm=problem.mesh.mesh.comm, petsc_options=case.petsc_options)
+    out["other_mesh"]["dofs"] = other.dofs()
     try:
         other.solve(**case.stepping)
         other_measures = measure(case, other)
-        dofs = other.dofs()
+    except ConvergenceError as exc:  # collective: the same on every rank
+        return {**out, "measures": None, "error": f"the {case.error_estimate} mesh's solve failed: {exc}"}
     finally:
         other.solver.destroy()
-    return {
-        "method": (f"one {case.error_estimate} solve of the case's mesh family (size field x {factor:.4g}); "
-                   "two meshes give no observed order, so each measure's formal order is assumed, with "
-                   f"safety factor {SAFETY_UNVERIFIED:g}"),
-        "other_mesh": {"h_cell": geometry.h_cell, "growth": geometry.growth, "h_max": geometry.h_max, "dofs": dofs},
-        "measures": two_mesh_errors(own, headline(other_measures, {k: v[2] for k, v in own.items()}),
-                                    case.error_estimate),
-    }
+    return {**out, "measures": two_mesh_errors(own, headline(other_measures, {k: v[2] for k, v in own.items()}),
+                                               case.error_estimate)}
