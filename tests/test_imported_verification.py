@@ -111,7 +111,7 @@ def test_a_spheroid_rotated_in_a_ball_of_gel_gives_the_rotated_solution():
     axis0 = np.array(problems[0].load_report["cell_shape"]["principal_axes"][0])
     tilt = 1 - abs(axis @ Q @ axis0)
     print(f"rotated vs unrotated: {diff:.2e} of max |u| {scale:.3g}; long axis 1 - |e1'·Qe1| {tilt:.2e}")
-    # measured 2.55e-2 of max |u| = 0.107 (the two meshes' discretisation errors), tolerance 7.5e-2;
-    # the meshed cell's long axis follows Q: measured 1 − |e1'·Q e1| = 1.3e-10, tolerance 4e-10
+    # measured 2.56e-2 of max |u| = 0.107 (the two meshes' discretisation errors), tolerance 7.5e-2;
+    # the meshed cell's long axis follows Q: measured 1 − |e1'·Q e1| = 2.3e-10, tolerance 4e-10
     assert diff < 7.5e-2
     assert tilt < 4e-10
