@@ -230,22 +230,38 @@ class NewtonSolver:
 
     def solve(self) -> SolveResult:
         """Newton from the current ``u``, then the check of the module
-        docstring; a failed or refused solve leaves ``u`` as it was."""
+        docstring; a failed or refused solve leaves ``u`` as it was.
+
+        SNES's relative tolerance is relative to the first residual of the
+        step, which after a large increment can be 10³ times the reaction:
+        SNES may then stop one iteration short of the check.  A state SNES
+        calls converged and the check refuses is therefore iterated on (SNES
+        again from there, within ``snes_max_it`` iterations in all) while
+        that takes at least one more iteration, rather than thrown away."""
         self._norms = []
         start = self.u.x.array.copy()
         self.u.x.petsc_vec.copy(self.x)
-        lifted = self._meet_dirichlet_data()
-        self.snes.solve(None, self.x)
-        if lifted:
-            self.snes.setTolerances(rtol=float(self._options["snes_rtol"]))
-        iterations = self.snes.getIterationNumber() + lifted
-        code = self.snes.getConvergedReason()
-        result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations, _reason_name(code),
-                             list(self._norms))
-        if result.converged:
-            self.x.copy(self.u.x.petsc_vec)
-            self.u.x.scatter_forward()
-            self._check(result)
+        iterations = lifted = self._meet_dirichlet_data()
+        max_it = int(self._options["snes_max_it"])
+        while True:
+            first = len(self._norms)
+            self.snes.solve(None, self.x)
+            if first:  # SNES's iteration 0 repeats the norm the last solve ended with
+                del self._norms[first]
+            done = self.snes.getIterationNumber()
+            code = self.snes.getConvergedReason()
+            result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations + done, _reason_name(code),
+                                 list(self._norms))
+            if result.converged:
+                self.x.copy(self.u.x.petsc_vec)
+                self.u.x.scatter_forward()
+                self._check(result, done + lifted)  # the Jacobian last assembled is at x if that is > 0
+            iterations, lifted = result.iterations, 0
+            if (result.converged or not result.reason.startswith("REFUSED") or done == 0
+                    or iterations >= max_it or self._options["snes_type"] == "ksponly"):
+                break
+            self.snes.setTolerances(rtol=float(self._options["snes_rtol"]), max_it=max_it - iterations)
+        self.snes.setTolerances(rtol=float(self._options["snes_rtol"]), max_it=max_it)
         if not result.converged:  # the residual callback wrote the iterates into u
             self.u.x.array[:] = start  # with its ghosts
         return result
@@ -312,8 +328,8 @@ class NewtonSolver:
         correction = dx.norm(PETSc.NormType.NORM_INFINITY) if ksp.getConvergedReason() > 0 else math.inf
         return _ratio(math.sqrt(free), math.sqrt(held)), _ratio(correction, scale)
 
-    def _check(self, result):
-        result.residual, result.update = self.check(result.iterations)
+    def _check(self, result, iterations):
+        result.residual, result.update = self.check(iterations)
         failed = [name for name, value, tolerance in (("residual", result.residual, self.residual_tolerance),
                                                       ("update", result.update, self.update_tolerance))
                   if not value <= tolerance]
