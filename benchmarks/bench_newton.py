@@ -142,10 +142,12 @@ def main():
     p.add_argument("--growth", type=float, default=None)
     p.add_argument("--max-increment", type=float, default=None)
     p.add_argument("--easy-iterations", type=int, default=None)
+    p.add_argument("--max-stretch-change", type=float, default=None)
     args = p.parse_args(take_petsc_options(sys.argv[1:]))
     stepping = {k: v for k, v in (("initial_increment", args.initial_increment), ("growth", args.growth),
                                   ("easy_iterations", args.easy_iterations),
-                                  ("max_increment", args.max_increment)) if v is not None}
+                                  ("max_increment", args.max_increment),
+                                  ("max_stretch_change", args.max_stretch_change)) if v is not None}
     for case in args.cases:
         run(case, args.fields and f"{args.fields}-{case}.npy", args.h, **stepping)
 

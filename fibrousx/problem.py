@@ -32,12 +32,20 @@ import ufl
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fibrousx import meshing
+from fibrousx import compat, meshing
 from fibrousx.forms import hyperelastic_forms, volume_element
 from fibrousx.geometry import boundary_conditions
+from fibrousx.kinematics import Kinematics, deformation_gradient
 from fibrousx.solver import NewtonSolver, continuation
 from fibrousx.stress import InUnits, reference_modulus, with_constants
 from fibrousx.surface_loads import surface_cells
+
+
+#: The growth of the increment after each converged step, and the largest
+#: increment, under the step control on the largest stretch (measured on the
+#: sphere and spheroid of benchmarks/bench_newton.py: growth 3, 4, 5 took
+#: 19, 19, 21 and 38, 30, 33 Newton iterations).
+STEP_CONTROL = {"growth": 4.0, "max_increment": 1.0}
 
 
 @dataclass(frozen=True)
@@ -84,6 +92,7 @@ class CellProblem:
             energy, residual = energy - work, residual - ufl.derivative(work, self.u, ufl.TestFunction(self.V))
         self.energy = energy
         self._loaded = []  # (Function, its values at full load)
+        self._C = None  # C at the cell midpoints, compiled when the step control first asks
         self.bcs = self._dirichlet()
         self.solver = NewtonSolver(residual, jacobian, self.u, self.bcs,
                                    linear=getattr(material, "linear", False), options=petsc_options,
@@ -143,9 +152,34 @@ class CellProblem:
         for g, full in self._loaded:
             g.x.array[:] = t * full
 
+    def largest_stretch(self):
+        """The largest principal stretch λ1 (Eq. 2) of ``u`` at the midpoint
+        of each cell this rank owns (the load stepping's step control)."""
+        mesh = self.mesh.mesh
+        tdim = mesh.topology.dim
+        if self._C is None:
+            C = Kinematics(deformation_gradient(self.u, self.axisymmetric), self.axisymmetric).C
+            self._C = compat.expression(C, np.full((1, tdim), 1.0 / (tdim + 1)))
+        cells = np.arange(mesh.topology.index_map(tdim).size_local, dtype=np.int32)
+        C = np.asarray(self._C.eval(mesh, cells)).reshape(-1, 3, 3)
+        return np.sqrt(np.maximum(np.linalg.eigvalsh(C)[:, -1], 0.0))
+
     def solve(self, report=None, **stepping):
-        """Load-stepped solve to the full contraction; returns the steps."""
-        return continuation(self.solver, self.set_load, report=report, **stepping)
+        """Load-stepped solve to the full contraction; returns the steps.
+
+        A material whose fibres switch on at a stretch λ1 = λc − λt/2 > 1
+        (:class:`fibrousx.fibre_laws.SmoothedPiecewise`) gets the step
+        control on the largest stretch of :func:`fibrousx.solver.continuation`
+        with the bound Δ = λ1 − 1: the first step keeps the linearised
+        largest stretch below the switch-on, and the increments after it
+        grow by :data:`STEP_CONTROL` up to the full load (benchmarks/
+        bench_newton.py: 19 instead of 30 Newton iterations on the sphere,
+        30 instead of 40 on the α = 2/3 spheroid).  ``stepping`` overrides
+        any of these."""
+        onset = getattr(getattr(self.material, "fibre_law", None), "lambda_1", None)
+        if onset is not None and float(onset) > 1:
+            stepping = {"max_stretch_change": float(onset) - 1, **STEP_CONTROL, **stepping}
+        return continuation(self.solver, self.set_load, report=report, stretch=self.largest_stretch, **stepping)
 
     def dofs(self) -> int:
         return self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import dolfinx
 import dolfinx.fem.petsc
 import numpy as np
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from fibrousx import compat
@@ -281,17 +282,37 @@ class NewtonSolver:
         compat.set_bc(d, self.bcs, self.x, 1.0)  # g − x at the constrained DOFs
         if d.norm(PETSc.NormType.NORM_INFINITY) == 0:
             return 0
+        first = self._newton_step()
+        self._residual(self.snes, self.x, self.b)  # SNES's relative test: relative to the first residual still
+        self.snes.setTolerances(rtol=float(self._options["snes_rtol"]) * _ratio(first, self.b.norm()))
+        return 1
+
+    def _newton_step(self) -> float:
+        """One full Newton step on ``x`` (a fresh Jacobian), landing exactly on
+        the Dirichlet data; returns the residual norm before it."""
         self._residual(self.snes, self.x, self.b)
         self._norms.append(self.b.norm())
         self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
         ksp.setOperators(self.A)
-        ksp.solve(self.b, d)
-        self.x.axpy(-1.0, d)
+        ksp.solve(self.b, self._dx)
+        self.x.axpy(-1.0, self._dx)
         compat.set_bc(self.x, self.bcs, None, 1.0)  # exactly g, whatever the linear solver's tolerance
-        self._residual(self.snes, self.x, self.b)  # SNES's relative test: relative to the first residual still
-        self.snes.setTolerances(rtol=float(self._options["snes_rtol"]) * _ratio(self._norms[-1], self.b.norm()))
-        return 1
+        return self._norms[-1]
+
+    def linearised(self) -> np.ndarray:
+        """The state one Newton step from ``u`` at the current load (from a
+        stress-free ``u``: the small-strain solution), with its ghosts;
+        ``u`` is left as it was."""
+        self._norms = []
+        start = self.u.x.array.copy()
+        self.u.x.petsc_vec.copy(self.x)
+        self._newton_step()
+        self.x.copy(self.u.x.petsc_vec)
+        self.u.x.scatter_forward()
+        step = self.u.x.array.copy()
+        self.u.x.array[:] = start
+        return step
 
     def check(self, iterations) -> tuple[float, float]:
         """(‖R_free‖₂ / ‖R_D‖₂, ‖δ‖∞ / max(‖u‖∞, ‖g‖∞)) at the current ``u``.
@@ -370,7 +391,7 @@ class Step:
 
 
 def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3, max_increment=0.5,
-                 growth=1.5, easy_iterations=5, report=None, relax=None):
+                 growth=1.5, easy_iterations=5, report=None, relax=None, stretch=None, max_stretch_change=None):
     """Raise the load factor from 0 to 1 in adaptive increments.
 
     ``set_load(t)`` sets the Dirichlet data for load factor t.  Each step
@@ -382,18 +403,56 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     failed load, from the last converged state) gets past it, e.g. across a
     snap-through; its result counts as the step's.  Returns the list of
     :class:`Step` (failed ones too).
+
+    Step control on the largest stretch: given ``stretch()`` (the largest
+    principal stretch λ1, Eq. 2, at sample points of the current ``u``, this
+    rank's) and ``max_stretch_change`` Δ, an increment whose predicted state
+    changes λ1 anywhere by more than Δ is shortened in proportion before it
+    is attempted, and after a converged step the increment grows by
+    ``growth`` whatever the iterations, up to that bound.  The prediction is
+    the secant extrapolation, and for the first step the linearised state
+    (one Newton step from the start at the full increment, which the step
+    then starts from, scaled: one Newton iteration of the step).  So the
+    fibres' switch-on over λt is crossed in short steps and the stiff rest in
+    long ones, which no iteration count foresees.
     """
     u = solver.u
+    comm = u.function_space.mesh.comm
     saved = u.x.array.copy()
     previous, t_previous = None, None  # the converged state before ``saved``
     t, dt, steps = 0.0, min(initial_increment, 1.0), []
+    controlled = stretch is not None and max_stretch_change is not None
+    if controlled:
+        at_start = stretch()
+
+    def change(state):
+        """Largest change of λ1 from the last converged state to ``state``."""
+        u.x.array[:] = state
+        local = np.max(np.abs(stretch() - at_start), initial=0.0)
+        u.x.array[:] = saved
+        return comm.allreduce(local, op=MPI.MAX)
+
     while t < 1.0 - 1e-12:
         dt = min(dt, 1.0 - t)
+        extra = 0
         if previous is not None:  # secant predictor from the last two converged states
-            u.x.array[:] = saved + (dt / (t - t_previous)) * (saved - previous)
+            direction = (saved - previous) / (t - t_previous)
+        elif controlled:  # the linearised state at the increment dt
+            set_load(t + dt)
+            direction = (solver.linearised() - saved) / dt
+            extra = 1
+        else:
+            direction = None
+        if controlled and direction is not None and previous is None:
+            predicted = change(saved + dt * direction)
+            if predicted > max_stretch_change:
+                dt *= max_stretch_change / predicted
+        if direction is not None:
+            u.x.array[:] = saved + dt * direction
         set_load(t + dt)
         tic = time.perf_counter()
         res = solver.solve()
+        res.iterations += extra
         if not res.converged and relax is not None and dt / 2 < min_increment:
             u.x.array[:] = saved
             res = relax(solver)
@@ -405,7 +464,9 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
             previous, t_previous = saved.copy(), t
             t += dt
             saved[:] = u.x.array
-            if res.iterations <= easy_iterations:
+            if controlled:
+                at_start = stretch()
+            if controlled or res.iterations <= easy_iterations:
                 dt = min(dt * growth, max_increment)
         else:
             u.x.array[:] = saved
