@@ -406,15 +406,21 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
 
     Step control on the largest stretch: given ``stretch()`` (the largest
     principal stretch λ1, Eq. 2, at sample points of the current ``u``, this
-    rank's) and ``max_stretch_change`` Δ, an increment whose predicted state
-    changes λ1 anywhere by more than Δ is shortened in proportion before it
-    is attempted, and after a converged step the increment grows by
-    ``growth`` whatever the iterations, up to that bound.  The prediction is
-    the secant extrapolation, and for the first step the linearised state
-    (one Newton step from the start at the full increment, which the step
-    then starts from, scaled: one Newton iteration of the step).  So the
-    fibres' switch-on over λt is crossed in short steps and the stiff rest in
-    long ones, which no iteration count foresees.
+    rank's) and ``max_stretch_change`` Δ, the first step is predicted by the
+    linearised state (one Newton step from the start at the initial
+    increment); if that changes λ1 anywhere by more than Δ, the increment
+    is shortened in proportion before it is attempted, and the step starts
+    from the linearised state scaled to it (one Newton iteration of the
+    step).  After every converged step the increment then grows by
+    ``growth`` whatever the iterations.  With Δ the distance of the fibres'
+    switch-on from λ = 1, the first step stays below it (where the
+    linearised state overshoots into the stiff fibre law, Newton needs 17
+    iterations on the α = 2/3 spheroid; below it, 3) and the rest is
+    crossed in a few long steps.  (Bounding every step's secant-predicted
+    change as well cost more: at Δ = 0.05, 35 and 64 Newton iterations on
+    the sphere and spheroid of benchmarks/bench_newton.py instead of 19 and
+    30, since the switch-on front takes about 7 iterations per step,
+    however short.)
     """
     u = solver.u
     comm = u.function_space.mesh.comm
@@ -437,16 +443,15 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
         extra = 0
         if previous is not None:  # secant predictor from the last two converged states
             direction = (saved - previous) / (t - t_previous)
-        elif controlled:  # the linearised state at the increment dt
+        elif controlled:  # the first step: the linearised state, shortened to the bound
             set_load(t + dt)
             direction = (solver.linearised() - saved) / dt
             extra = 1
-        else:
-            direction = None
-        if controlled and direction is not None and previous is None:
             predicted = change(saved + dt * direction)
             if predicted > max_stretch_change:
                 dt *= max_stretch_change / predicted
+        else:
+            direction = None
         if direction is not None:
             u.x.array[:] = saved + dt * direction
         set_load(t + dt)

@@ -1,6 +1,7 @@
 """The cost of Newton's method on a cell, as a bound: a coarse version of the
 spheroid of ``benchmarks/bench_newton.py`` (the case whose first step is the
-most expensive), with the default full Newton steps and secant predictor."""
+most expensive), with the default full Newton steps, secant predictor and
+step control on the largest stretch."""
 
 from fibrousx.geometry import AxisymmetricCell
 from fibrousx.loading import Contraction
@@ -12,7 +13,8 @@ MATERIAL = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.04, m=30.0)
 
 def test_newton_iterations_to_the_full_load_stay_bounded():
     """α = 2/3, β = 1 spheroid, h = R/5 at the cell, 55 % volume contraction:
-    4 load steps, no cut-back, measured 38 Newton iterations (16, 8, 7, 7).
+    4 load steps, no cut-back, measured 30 Newton iterations (3, 9, 9, 9;
+    before the step control on the largest stretch 38: 16, 8, 7, 7).
     PETSc's critical-point line search took 33 (13, 7, 6, 7) but lost the
     quadratic tail (tests/test_cells.py), its backtracking on the energy
     diverged; a default that needs more iterations, or a predictor that
@@ -23,7 +25,7 @@ def test_newton_iterations_to_the_full_load_stay_bounded():
     its = [s.iterations for s in steps]
     print(f"Newton iterations {sum(its)} {its}")
     assert all(s.converged for s in steps)
-    assert sum(its) <= 40  # measured 38
-    # steps from the secant predictor: measured ≤ 8; the first, from the
-    # undeformed state where the fibres switch on: 16
-    assert max(its[1:]) <= 9 and its[0] <= 18
+    assert sum(its) <= 32  # measured 30
+    # steps from the secant predictor: measured ≤ 9; the first, from the
+    # linearised state below the fibres' switch-on: 3
+    assert max(its[1:]) <= 10 and its[0] <= 4
