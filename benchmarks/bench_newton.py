@@ -9,8 +9,9 @@ residual assemblies, linear solves, wall time to the full load.
 
 Cases, material and meshes as in ``benchmarks/bench_cells.py`` (λc = 1.04,
 χ = 50, m = 30, default λt, L/R = 20, 55 % volume contraction, h = R/20 at
-the cell, P2; the octant h = R/10 unless ``--h``).  Every count includes the failed attempts and the check's
-extra linear solve (:meth:`fibrousx.solver.NewtonSolver.check`); with LU
+the cell, P2; the octant h = R/10 unless ``--h``).  Every count includes the failed attempts, the check's
+extra linear solve (:meth:`fibrousx.solver.NewtonSolver.check`) and the
+step control's linearised first step (one Newton iteration); with LU
 each linear solve after a new Jacobian is one factorisation.  Times: mesh
 (gmsh and DOLFINx), forms (JIT and set-up) and the solve, separately, the
 solve's CPU time (largest over ranks) and the load average beside it;
@@ -46,7 +47,7 @@ class Counts:
 
     def install(self):
         residual, jacobian, solve = NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve
-        lift = NewtonSolver._meet_dirichlet_data
+        lift, linearised = NewtonSolver._meet_dirichlet_data, NewtonSolver.linearised
         counts = self
 
         def counted_residual(solver, snes, x, b):
@@ -75,7 +76,13 @@ class Counts:
 
         NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve = (
             counted_residual, counted_jacobian, counted_solve)
-        NewtonSolver._meet_dirichlet_data = counted_lift
+        def counted_linearised(solver):  # the step control's first step: one Newton step outside SNES
+            state = linearised(solver)
+            counts.linear_solves += 1
+            counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
+            return state
+
+        NewtonSolver._meet_dirichlet_data, NewtonSolver.linearised = counted_lift, counted_linearised
 
 
 def timed_problem(geometry, contraction):

@@ -244,10 +244,11 @@ class NewtonSolver:
         self.u.x.petsc_vec.copy(self.x)
         iterations = lifted = self._meet_dirichlet_data()
         max_it = int(self._options["snes_max_it"])
+        resumed = False
         while True:
             first = len(self._norms)
             self.snes.solve(None, self.x)
-            if first:  # SNES's iteration 0 repeats the norm the last solve ended with
+            if resumed:  # SNES's iteration 0 repeats the norm the last solve ended with
                 del self._norms[first]
             done = self.snes.getIterationNumber()
             code = self.snes.getConvergedReason()
@@ -257,7 +258,7 @@ class NewtonSolver:
                 self.x.copy(self.u.x.petsc_vec)
                 self.u.x.scatter_forward()
                 self._check(result, done + lifted)  # the Jacobian last assembled is at x if that is > 0
-            iterations, lifted = result.iterations, 0
+            iterations, lifted, resumed = result.iterations, 0, True
             if (result.converged or not result.reason.startswith("REFUSED") or done == 0
                     or iterations >= max_it or self._options["snes_type"] == "ksponly"):
                 break
@@ -469,8 +470,6 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
             previous, t_previous = saved.copy(), t
             t += dt
             saved[:] = u.x.array
-            if controlled:
-                at_start = stretch()
             if controlled or res.iterations <= easy_iterations:
                 dt = min(dt * growth, max_increment)
         else:

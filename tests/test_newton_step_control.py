@@ -104,3 +104,21 @@ def test_the_step_control_converges_to_the_same_field_in_fewer_iterations(sphero
     assert difference < 1e-10
     assert max(check) <= 1e-8 and max(check0) <= 1e-8
     assert its <= 32 and its < its0
+
+
+def test_a_state_refused_by_the_check_is_iterated_on_not_cut_back():
+    """snes_rtol = 1e-4 stops SNES about two iterations short of the check
+    (the coarse sphere, 55 % volume contraction): each refused state is
+    iterated on from where SNES stopped, so no step is cut back and the
+    final state passes the check; the residual norms of a step fall
+    monotonically after its first iterations (no repeated entry where SNES
+    was resumed)."""
+    geometry = AxisymmetricCell.spheroid(alpha=0.0, L=20.0, order=2, h_cell=0.2, growth=0.2)
+    p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 0.0), petsc_options={"snes_rtol": 1e-4})
+    steps = p.solve()
+    print([(s.increment, s.iterations, s.reason) for s in steps])
+    assert all(s.converged for s in steps)
+    assert max(p.solver.check(1)) <= 1e-8
+    last = steps[-1].residual_norms
+    assert len(last) == steps[-1].iterations + 1 and all(np.diff(np.log(last[-4:])) < 0)
+    p.solver.destroy()
