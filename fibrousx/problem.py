@@ -175,9 +175,10 @@ class CellProblem:
         grow by :data:`STEP_CONTROL` up to the full load (benchmarks/
         bench_newton.py: 19 instead of 30 Newton iterations on the sphere,
         30 instead of 40 on the α = 2/3 spheroid).  ``stepping`` overrides
-        any of these."""
+        any of these.  Not with ``snes_type = ksponly``, one linear solve per
+        step, which the linearised first step would make two."""
         onset = getattr(getattr(self.material, "fibre_law", None), "lambda_1", None)
-        if onset is not None and float(onset) > 1:
+        if onset is not None and float(onset) > 1 and self.solver.kind != "ksponly":
             stepping = {"max_stretch_change": float(onset) - 1, **STEP_CONTROL, **stepping}
         return continuation(self.solver, self.set_load, report=report, stretch=self.largest_stretch, **stepping)
 

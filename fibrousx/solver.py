@@ -199,7 +199,8 @@ class NewtonSolver:
         self._norms = []
         self.snes.setMonitor(lambda snes, it, norm: self._norms.append(float(norm)))
         self._energy, self._Pi = energy, None  # compiled when a line search first asks for it
-        kind, search = self._options["snes_type"], self._options.get("snes_linesearch_type")
+        self.kind = kind = self._options["snes_type"]  # SNES's type: "newtonls", "ksponly" (one linear solve), …
+        search = self._options.get("snes_linesearch_type")
         self._lift = energy is not None and (kind == "newtontr" or (kind == "newtonls" and search != "basic"))
         if energy is not None:
             self.snes.setObjective(self._objective)
@@ -260,7 +261,7 @@ class NewtonSolver:
                 self._check(result, done + lifted)  # the Jacobian last assembled is at x if that is > 0
             iterations, lifted, resumed = result.iterations, 0, True
             if (result.converged or not result.reason.startswith("REFUSED") or done == 0
-                    or iterations >= max_it or self._options["snes_type"] == "ksponly"):
+                    or iterations >= max_it or self.kind == "ksponly"):
                 break
             self.snes.setTolerances(rtol=float(self._options["snes_rtol"]), max_it=max_it - iterations)
         self.snes.setTolerances(rtol=float(self._options["snes_rtol"]), max_it=max_it)
@@ -410,7 +411,8 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     rank's) and ``max_stretch_change`` Δ, the first step is predicted by the
     linearised state (one Newton step from the start at the initial
     increment); if that changes λ1 anywhere by more than Δ, the increment
-    is shortened in proportion before it is attempted, and the step starts
+    is shortened in proportion (not below ``min_increment``) before it is
+    attempted, and the step starts
     from the linearised state scaled to it (one Newton iteration of the
     step).  After every converged step the increment then grows by
     ``growth`` whatever the iterations.  With Δ the distance of the fibres'
@@ -449,8 +451,8 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
             direction = (solver.linearised() - saved) / dt
             extra = 1
             predicted = change(saved + dt * direction)
-            if predicted > max_stretch_change:
-                dt *= max_stretch_change / predicted
+            if predicted > max_stretch_change:  # never below the smallest increment
+                dt = max(dt * max_stretch_change / predicted, min(min_increment, dt))
         else:
             direction = None
         if direction is not None:
