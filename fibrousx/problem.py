@@ -40,7 +40,6 @@ from fibrousx.solver import NewtonSolver, continuation
 from fibrousx.stress import InUnits, reference_modulus, with_constants
 from fibrousx.surface_loads import surface_cells
 
-
 #: The growth of the increment after each converged step, and the largest
 #: increment, under the step control on the largest stretch (measured on the
 #: sphere and spheroid of benchmarks/bench_newton.py: growth 3, 4, 5 took

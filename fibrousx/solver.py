@@ -412,14 +412,13 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     linearised state (one Newton step from the start at the initial
     increment); if that changes λ1 anywhere by more than Δ, the increment
     is shortened in proportion (not below ``min_increment``) before it is
-    attempted, and the step starts
-    from the linearised state scaled to it (one Newton iteration of the
-    step).  After every converged step the increment then grows by
-    ``growth`` whatever the iterations.  With Δ the distance of the fibres'
-    switch-on from λ = 1, the first step stays below it (where the
-    linearised state overshoots into the stiff fibre law, Newton needs 17
-    iterations on the α = 2/3 spheroid; below it, 3) and the rest is
-    crossed in a few long steps.  (Bounding every step's secant-predicted
+    attempted, and the step starts from the linearised state scaled to it
+    (one Newton iteration of the step).  After every converged step the
+    increment then grows by ``growth`` whatever the iterations.  With Δ the
+    distance of the fibres' switch-on from λ = 1, the first step stays below
+    it (where the linearised state overshoots into the stiff fibre law,
+    Newton needs 17 iterations on the α = 2/3 spheroid; below it, 3) and
+    the rest is crossed in a few long steps.  (Bounding every step's secant-predicted
     change as well cost more: at Δ = 0.05, 35 and 64 Newton iterations on
     the sphere and spheroid of benchmarks/bench_newton.py instead of 19 and
     30, since the switch-on front takes about 7 iterations per step,
