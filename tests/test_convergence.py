@@ -75,10 +75,13 @@ def test_a_linear_solve_of_a_nonlinear_problem_is_not_converged(folder):
 
 @pytest.mark.parametrize("where", ["case", "command line"])
 def test_a_loose_absolute_tolerance_is_not_converged(folder, where):
-    """snes_atol = 1e3 (in units of E_b R²) stops SNES before the first
-    iteration, at u = 0 (before the check: "converged", u0 = 0).  That
-    state misses the Dirichlet data, so the next Newton correction is the
-    whole displacement: refused, from the case file and the command line."""
+    """snes_atol = 1e3 (in units of E_b R²) stops SNES before its first
+    iteration (before the check: "converged"), at the state the load
+    stepping starts from: the linearised state of the step control on the
+    largest stretch (one Newton step from u = 0).  Its free residual is 0.92
+    of the reaction and its next Newton correction 0.10 of the displacement
+    (measured; asserted > 0.03): refused, from the case file and the
+    command line."""
     petsc = {"snes_atol": 1e3} if where == "case" else {}
     if where == "command line":
         assert take_petsc_options(["-fibrousx_snes_atol", "1e3"]) == []
@@ -87,7 +90,7 @@ def test_a_loose_absolute_tolerance_is_not_converged(folder, where):
     finally:
         PETSc.Options().delValue("fibrousx_snes_atol")
     assert failed_naming(results, "residual", "update"), results.get("error")
-    assert all(s["iterations"] == 0 and s["update"] == pytest.approx(1.0) for s in results["steps"])
+    assert all(s["iterations"] == 1 and s["update"] > 0.03 for s in results["steps"])
 
 
 @pytest.fixture(scope="module")
