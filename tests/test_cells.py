@@ -217,7 +217,7 @@ def test_cutback_recovers_from_a_provoked_divergence():
     at 1 and 0.5, then 0.25, 0.5, 0.75, 1)."""
     p = CellProblem(shell(20.0, 0.1, 0.2), FibrousWang(**FINITE), Contraction.isotropic(0.35),
                     petsc_options={"snes_max_it": 10})
-    steps = p.solve(initial_increment=1.0, max_increment=1.0)
+    steps = p.solve(initial_increment=1.0, max_increment=1.0, max_stretch_change=None)  # no step control
     print("cutback:", [(s.load, s.converged, s.iterations) for s in steps])
     assert not steps[0].converged
     assert steps[-1].converged and steps[-1].load == pytest.approx(1.0)

@@ -110,13 +110,14 @@ def relative_difference(a, b):
 
 
 def test_converged_steps_pass_the_check_with_a_margin(reference):
-    """The accepted steps of the reference case: free residual ≤ 5.4e-13 of
-    the reaction, next Newton correction ≤ 1.4e-13 of u (measured), far
-    below the tolerances (1e-8)."""
+    """The accepted steps of the reference case: free residual ≤ 7.4e-10 of
+    the reaction, next Newton correction ≤ 4.3e-11 of u (measured, the
+    second of the step control's 3 steps; 5.4e-13 and 1.4e-13 with the 4
+    steps of 0.25 before it), below the tolerances (1e-8)."""
     steps = reference["steps"]
     assert steps and all(s["converged"] for s in steps)
-    assert max(s["residual"] for s in steps) < 1.5e-12  # measured 5.4e-13
-    assert max(s["update"] for s in steps) < 5e-13  # measured 1.4e-13
+    assert max(s["residual"] for s in steps) < 2.2e-9  # measured 7.4e-10
+    assert max(s["update"] for s in steps) < 1.3e-10  # measured 4.3e-11
 
 
 @pytest.mark.parametrize("E_b", [1e-12, 1e-6, 1e6, 1e12])
