@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import dolfinx
 import dolfinx.fem.petsc
 import numpy as np
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from fibrousx import compat
@@ -198,7 +199,8 @@ class NewtonSolver:
         self._norms = []
         self.snes.setMonitor(lambda snes, it, norm: self._norms.append(float(norm)))
         self._energy, self._Pi = energy, None  # compiled when a line search first asks for it
-        kind, search = self._options["snes_type"], self._options.get("snes_linesearch_type")
+        self.kind = kind = self._options["snes_type"]  # SNES's type: "newtonls", "ksponly" (one linear solve), …
+        search = self._options.get("snes_linesearch_type")
         self._lift = energy is not None and (kind == "newtontr" or (kind == "newtonls" and search != "basic"))
         if energy is not None:
             self.snes.setObjective(self._objective)
@@ -230,22 +232,39 @@ class NewtonSolver:
 
     def solve(self) -> SolveResult:
         """Newton from the current ``u``, then the check of the module
-        docstring; a failed or refused solve leaves ``u`` as it was."""
+        docstring; a failed or refused solve leaves ``u`` as it was.
+
+        SNES's relative tolerance is relative to the first residual of the
+        step, which after a large increment can be 10³ times the reaction:
+        SNES may then stop one iteration short of the check.  A state SNES
+        calls converged and the check refuses is therefore iterated on (SNES
+        again from there, within ``snes_max_it`` iterations in all) while
+        that takes at least one more iteration, rather than thrown away."""
         self._norms = []
         start = self.u.x.array.copy()
         self.u.x.petsc_vec.copy(self.x)
-        lifted = self._meet_dirichlet_data()
-        self.snes.solve(None, self.x)
-        if lifted:
-            self.snes.setTolerances(rtol=float(self._options["snes_rtol"]))
-        iterations = self.snes.getIterationNumber() + lifted
-        code = self.snes.getConvergedReason()
-        result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations, _reason_name(code),
-                             list(self._norms))
-        if result.converged:
-            self.x.copy(self.u.x.petsc_vec)
-            self.u.x.scatter_forward()
-            self._check(result)
+        iterations = lifted = self._meet_dirichlet_data()
+        max_it = int(self._options["snes_max_it"])
+        resumed = False
+        while True:
+            first = len(self._norms)
+            self.snes.solve(None, self.x)
+            if resumed:  # SNES's iteration 0 repeats the norm the last solve ended with
+                del self._norms[first]
+            done = self.snes.getIterationNumber()
+            code = self.snes.getConvergedReason()
+            result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations + done, _reason_name(code),
+                                 list(self._norms))
+            if result.converged:
+                self.x.copy(self.u.x.petsc_vec)
+                self.u.x.scatter_forward()
+                self._check(result, done + lifted)  # the Jacobian last assembled is at x if that is > 0
+            iterations, lifted, resumed = result.iterations, 0, True
+            if (result.converged or not result.reason.startswith("REFUSED") or done == 0
+                    or iterations >= max_it or self.kind == "ksponly"):
+                break
+            self.snes.setTolerances(rtol=float(self._options["snes_rtol"]), max_it=max_it - iterations)
+        self.snes.setTolerances(rtol=float(self._options["snes_rtol"]), max_it=max_it)
         if not result.converged:  # the residual callback wrote the iterates into u
             self.u.x.array[:] = start  # with its ghosts
         return result
@@ -265,17 +284,37 @@ class NewtonSolver:
         compat.set_bc(d, self.bcs, self.x, 1.0)  # g − x at the constrained DOFs
         if d.norm(PETSc.NormType.NORM_INFINITY) == 0:
             return 0
+        first = self._newton_step()
+        self._residual(self.snes, self.x, self.b)  # SNES's relative test: relative to the first residual still
+        self.snes.setTolerances(rtol=float(self._options["snes_rtol"]) * _ratio(first, self.b.norm()))
+        return 1
+
+    def _newton_step(self) -> float:
+        """One full Newton step on ``x`` (a fresh Jacobian), landing exactly on
+        the Dirichlet data; returns the residual norm before it."""
         self._residual(self.snes, self.x, self.b)
         self._norms.append(self.b.norm())
         self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
         ksp.setOperators(self.A)
-        ksp.solve(self.b, d)
-        self.x.axpy(-1.0, d)
+        ksp.solve(self.b, self._dx)
+        self.x.axpy(-1.0, self._dx)
         compat.set_bc(self.x, self.bcs, None, 1.0)  # exactly g, whatever the linear solver's tolerance
-        self._residual(self.snes, self.x, self.b)  # SNES's relative test: relative to the first residual still
-        self.snes.setTolerances(rtol=float(self._options["snes_rtol"]) * _ratio(self._norms[-1], self.b.norm()))
-        return 1
+        return self._norms[-1]
+
+    def linearised(self) -> np.ndarray:
+        """The state one Newton step from ``u`` at the current load (from a
+        stress-free ``u``: the small-strain solution), with its ghosts;
+        ``u`` is left as it was."""
+        self._norms = []
+        start = self.u.x.array.copy()
+        self.u.x.petsc_vec.copy(self.x)
+        self._newton_step()
+        self.x.copy(self.u.x.petsc_vec)
+        self.u.x.scatter_forward()
+        step = self.u.x.array.copy()
+        self.u.x.array[:] = start
+        return step
 
     def check(self, iterations) -> tuple[float, float]:
         """(‖R_free‖₂ / ‖R_D‖₂, ‖δ‖∞ / max(‖u‖∞, ‖g‖∞)) at the current ``u``.
@@ -312,8 +351,8 @@ class NewtonSolver:
         correction = dx.norm(PETSc.NormType.NORM_INFINITY) if ksp.getConvergedReason() > 0 else math.inf
         return _ratio(math.sqrt(free), math.sqrt(held)), _ratio(correction, scale)
 
-    def _check(self, result):
-        result.residual, result.update = self.check(result.iterations)
+    def _check(self, result, iterations):
+        result.residual, result.update = self.check(iterations)
         failed = [name for name, value, tolerance in (("residual", result.residual, self.residual_tolerance),
                                                       ("update", result.update, self.update_tolerance))
                   if not value <= tolerance]
@@ -354,7 +393,7 @@ class Step:
 
 
 def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3, max_increment=0.5,
-                 growth=1.5, easy_iterations=5, report=None, relax=None):
+                 growth=1.5, easy_iterations=5, report=None, relax=None, stretch=None, max_stretch_change=None):
     """Raise the load factor from 0 to 1 in adaptive increments.
 
     ``set_load(t)`` sets the Dirichlet data for load factor t.  Each step
@@ -366,18 +405,61 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     failed load, from the last converged state) gets past it, e.g. across a
     snap-through; its result counts as the step's.  Returns the list of
     :class:`Step` (failed ones too).
+
+    Step control on the largest stretch: given ``stretch()`` (the largest
+    principal stretch λ1, Eq. 2, at sample points of the current ``u``, this
+    rank's) and ``max_stretch_change`` Δ, the first step is predicted by the
+    linearised state (one Newton step from the start at the initial
+    increment); if that changes λ1 anywhere by more than Δ, the increment
+    is shortened in proportion (not below ``min_increment``) before it is
+    attempted, and the step starts from the linearised state scaled to it
+    (one Newton iteration of the step).  After every converged step the
+    increment then grows by ``growth`` whatever the iterations.  With Δ the
+    distance of the fibres' switch-on from λ = 1, the first step stays below
+    it (where the linearised state overshoots into the stiff fibre law,
+    Newton needs 17 iterations on the α = 2/3 spheroid; below it, 3) and
+    the rest is crossed in a few long steps.  (Bounding every step's secant-predicted
+    change as well cost more: at Δ = 0.05, 35 and 64 Newton iterations on
+    the sphere and spheroid of benchmarks/bench_newton.py instead of 19 and
+    30, since the switch-on front takes about 7 iterations per step,
+    however short.)
     """
     u = solver.u
+    comm = u.function_space.mesh.comm
     saved = u.x.array.copy()
     previous, t_previous = None, None  # the converged state before ``saved``
     t, dt, steps = 0.0, min(initial_increment, 1.0), []
+    controlled = stretch is not None and max_stretch_change is not None
+    if controlled:
+        at_start = stretch()
+
+    def change(state):
+        """Largest change of λ1 from the last converged state to ``state``."""
+        u.x.array[:] = state
+        local = np.max(np.abs(stretch() - at_start), initial=0.0)
+        u.x.array[:] = saved
+        return comm.allreduce(local, op=MPI.MAX)
+
     while t < 1.0 - 1e-12:
         dt = min(dt, 1.0 - t)
+        extra = 0
         if previous is not None:  # secant predictor from the last two converged states
-            u.x.array[:] = saved + (dt / (t - t_previous)) * (saved - previous)
+            direction = (saved - previous) / (t - t_previous)
+        elif controlled:  # the first step: the linearised state, shortened to the bound
+            set_load(t + dt)
+            direction = (solver.linearised() - saved) / dt
+            extra = 1
+            predicted = change(saved + dt * direction)
+            if predicted > max_stretch_change:  # never below the smallest increment
+                dt = max(dt * max_stretch_change / predicted, min(min_increment, dt))
+        else:
+            direction = None
+        if direction is not None:
+            u.x.array[:] = saved + dt * direction
         set_load(t + dt)
         tic = time.perf_counter()
         res = solver.solve()
+        res.iterations += extra
         if not res.converged and relax is not None and dt / 2 < min_increment:
             u.x.array[:] = saved
             res = relax(solver)
@@ -389,7 +471,7 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
             previous, t_previous = saved.copy(), t
             t += dt
             saved[:] = u.x.array
-            if res.iterations <= easy_iterations:
+            if controlled or res.iterations <= easy_iterations:
                 dt = min(dt * growth, max_increment)
         else:
             u.x.array[:] = saved
