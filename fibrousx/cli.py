@@ -191,22 +191,6 @@ def cmd_sample(args):
     log.info("wrote %s", out)
 
 
-def cmd_invert(args):
-    from fibrousx.case import Case
-    from fibrousx.inverse.command import invert
-    from fibrousx.run import case_folder
-
-    case = Case.load(args.case)
-    out = Path(args.out) if args.out else case_folder("output", f"{case.name}-inverse")
-    material = tuple(k.strip() for k in args.free_material.split(",")) if args.free_material else ()
-    results = invert(case, args.beads, out, units=args.units, case_units=args.case_units, material=material,
-                     rotation=args.rotation)
-    if results["status"] != "converged":
-        _say(f"fibrousx: failed: {case.name}: {results.get('error')} (see {out / 'results.json'})")
-        return EXIT_FAILED
-    log.info("wrote %s", out)
-
-
 def cmd_migrate(args):
     """Print a schema-1 case or study file in schema 2 (:func:`fibrousx.schema.migrate_text`), validated."""
     import tomllib
@@ -416,17 +400,10 @@ def build_parser():
     c.add_argument("--out", default="samples.csv", help="output CSV (default samples.csv)")
     c.set_defaults(func=cmd_sample)
 
-    c = sub.add_parser("invert", help="the cell's contraction (and stage drift) from bead displacements")
-    c.add_argument("case", help="CASE.toml: geometry, the gel's material, boundaries (its loading: the first guess)")
-    c.add_argument("--beads", required=True, help="CSV x,y,z,ux,uy,uz[,sigma | ,sx,sy,sz] with a '# units:' line")
-    c.add_argument("--control", choices=("parametric",), default="parametric",
-                   help="what is fitted: parametric = contraction strains, drift, optional material parameters")
-    c.add_argument("--units", help="the beads' length unit (nm, um, mm, m, R), if the file does not state it")
-    c.add_argument("--case-units", help="the case's length unit (default: the beads')")
-    c.add_argument("--free-material", metavar="NAMES", help="material parameters to fit too, e.g. lambda_c")
-    c.add_argument("--rotation", action="store_true", help="fit a small rotation of the bead stage too")
-    c.add_argument("--out", help="output folder (default output/<case name>-inverse)")
-    c.set_defaults(func=cmd_invert)
+    from fibrousx.inverse import command as inverse_command
+
+    inverse_command.add_arguments(sub.add_parser("invert", help="the cell's contraction (and stage drift) from bead "
+                                                 "displacements"))
 
     m = sub.add_parser("migrate", help="print a schema-1 case or study file in the current schema (2)")
     m.add_argument("file", help="OLD.toml (the result goes to standard output: > NEW.toml)")

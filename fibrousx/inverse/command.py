@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -41,7 +42,12 @@ log = logging.getLogger(__name__)
 FILES = (*RUN_FILES, "fit.png", "residuals.png")
 
 
-def load(case, path, units=None, case_units=None, material=(), rotation=False):
+#: Fewest beads for the field control (below, the data cannot resolve a
+#: surface field beyond its affine part: use the parametric control).
+FIELD_MIN_BEADS = 30
+
+
+def load(case, path, units=None, case_units=None, material=(), rotation=False, control="parametric"):
     """The beads of ``path`` in the case's unit, screened against the
     geometry (inside the cell, outside the gel), and the parameter names;
     every check of the module docstring, before any mesh."""
@@ -52,6 +58,10 @@ def load(case, path, units=None, case_units=None, material=(), rotation=False):
     reduced = SymmetryMap(beads.x, geometry.axisymmetric, mirror_planes(geometry))
     inside, outside = bead_files.inside_cell_or_outside_gel(geometry, reduced.model_points)
     beads, counts = bead_files.screen(beads, inside, outside, log=log.warning)
+    if control == "field" and len(beads) < FIELD_MIN_BEADS:
+        raise bead_files.BeadError(f"{path}: {len(beads)} beads for the field control, which needs at least "
+                                   f"{FIELD_MIN_BEADS} to resolve a cell-surface displacement; use --control "
+                                   "parametric")
     if 3 * len(beads) <= len(names):
         n = len(beads)
         raise bead_files.BeadError(f"{path}: {n} bead{'s' if n != 1 else ''} ({3 * n} displacement components) cannot "
@@ -91,55 +101,37 @@ def plots(out, result):
     plt.close(fig)
 
 
-def invert(case, beads_path, out, *, units=None, case_units=None, material=(), rotation=False,
-           comm=MPI.COMM_WORLD) -> dict:
-    """Fit ``case``'s contraction (and ``material`` parameters, the drift) to
-    the beads of ``beads_path``; write the output folder ``out``; returns the
-    results (``"status"``: ``"converged"`` or ``"failed"``)."""
-    out = Path(out)
-    beads, names, counts = load(case, beads_path, units, case_units, material, rotation)
-    work = agree(comm, lambda: prepare(out, files=FILES), root_only=True)
-    results = {"case": case.parameters(), "beads_file": str(beads_path), "length_unit": beads.unit,
-               "bead_counts": counts, "parameters": list(names), "status": "running"}
+def drop_outside_mesh(model, beads, counts):
+    """``beads`` without those the model's mesh does not hold (logged, counted
+    in ``counts``); the model restricted to the others."""
+    outside = np.zeros(len(beads), dtype=bool)
+    outside[model.sampler.outside] = True
+    if outside.any():
+        log.warning("dropped %d beads that the mesh does not hold (lines %s)", outside.sum(),
+                    ", ".join(map(str, beads.lines[outside][:10])))
+        beads = beads.subset(~outside)
+        model.restrict(~outside)
+    counts["outside_mesh"], counts["used"] = int(outside.sum()), len(beads)
+    return beads
+
+
+def in_folder(out, files, results, comm, body):
+    """Run ``body(work)`` (which fills ``results``) in a hidden working folder
+    that replaces ``out`` when it ends (:func:`fibrousx.run.install`); a
+    :class:`ForwardFailure` ends it with ``"status": "failed"`` and its
+    message, an interrupt or a bug leaves no folder behind."""
+    work = agree(comm, lambda: prepare(out, files=files), root_only=True)
     tic = time.perf_counter()
     with log_file(work / "run.log", comm):
-        model = None
         try:
-            log.info("[%s] inverting %d beads for %s", case.name, len(beads), ", ".join(names))
-            model = BeadModel(case, beads.x, material, rotation, comm)
-            outside = np.zeros(len(beads), dtype=bool)
-            outside[model.sampler.outside] = True
-            if outside.any():
-                log.warning("dropped %d beads that the mesh does not hold (lines %s)", outside.sum(),
-                            ", ".join(map(str, beads.lines[outside][:10])))
-                beads = beads.subset(~outside)
-                model.restrict(~outside)
-            counts["outside_mesh"], counts["used"] = int(outside.sum()), len(beads)
-            results["dofs"] = model.problem.dofs()
-            fitted = fit(model, beads, log=lambda text: log.info("[%s] %s", case.name, text))
-            x = fitted.pop("x")
-            cost = dict(model.counts)
-            model.reset()
-            model.solve(x)
-            reference = {k: model.counts[k] - cost[k] for k in cost}
-            results.update(fitted, status="converged", cost=cost, forward_solve_from_rest=reference,
-                           cost_in_forward_solves={k: cost[k] / reference[k] for k in
-                                                   ("jacobian_assemblies", "linear_solves") if reference[k]})
-            if comm.rank == 0:
-                plots(work, results)
-            log.info("[%s] %s", case.name, ", ".join(
-                f"{k} = {v['value']:.5g} ± {v['std_error']:.2g}" if v["identified"] else f"{k}: not identified"
-                for k, v in results["estimates"].items()))
+            body(work)
         except ForwardFailure as exc:  # SNES reasons are collective: the same on every rank
             results.update(status="failed", error=str(exc))
-            log.error("[%s] FAILED: %s", case.name, exc)
+            log.error("[%s] FAILED: %s", results["case"].get("name", ""), exc)
         except BaseException:
             if comm.rank == 0:
                 shutil.rmtree(work, ignore_errors=True)
             raise
-        finally:
-            if model is not None:
-                model.destroy()
         results["seconds"] = time.perf_counter() - tic
 
         def store():
@@ -148,3 +140,102 @@ def invert(case, beads_path, out, *, units=None, case_units=None, material=(), r
 
         agree(comm, store, root_only=True)
     return results
+
+
+def cost_beside_a_forward_solve(model, reach):
+    """(cost, cost of one forward solve from rest to the estimate, their
+    ratio): ``reach()`` solves at the estimate after :meth:`BeadModel.reset`."""
+    cost = dict(model.counts)
+    model.reset()
+    reach()
+    reference = {k: model.counts[k] - cost[k] for k in cost}
+    return {"cost": cost, "forward_solve_from_rest": reference,
+            "cost_in_forward_solves": {k: cost[k] / reference[k] for k in ("jacobian_assemblies", "linear_solves")
+                                       if reference[k]}}
+
+
+def invert(case, beads_path, out, *, units=None, case_units=None, material=(), rotation=False,
+           comm=MPI.COMM_WORLD) -> dict:
+    """Fit ``case``'s contraction (and ``material`` parameters, the drift) to
+    the beads of ``beads_path``; write the output folder ``out``; returns the
+    results (``"status"``: ``"converged"`` or ``"failed"``)."""
+    out = Path(out)
+    beads, names, counts = load(case, beads_path, units, case_units, material, rotation)
+    results = {"case": case.parameters(), "control": "parametric", "beads_file": str(beads_path),
+               "length_unit": beads.unit, "bead_counts": counts, "parameters": list(names), "status": "running"}
+
+    def body(work):
+        nonlocal beads
+        model = BeadModel(case, beads.x, material, rotation, comm)
+        try:
+            log.info("[%s] inverting %d beads for %s", case.name, len(beads), ", ".join(names))
+            beads = drop_outside_mesh(model, beads, counts)
+            results["dofs"] = model.problem.dofs()
+            fitted = fit(model, beads, log=lambda text: log.info("[%s] %s", case.name, text))
+            x = fitted.pop("x")
+            results.update(fitted, status="converged", **cost_beside_a_forward_solve(model, lambda: model.solve(x)))
+            if comm.rank == 0:
+                plots(work, results)
+            log.info("[%s] %s", case.name, ", ".join(
+                f"{k} = {v['value']:.5g} ± {v['std_error']:.2g}" if v["identified"] else f"{k}: not identified"
+                for k, v in results["estimates"].items()))
+        finally:
+            model.destroy()
+
+    return in_folder(out, FILES, results, comm, body)
+
+
+def add_arguments(parser):
+    """The arguments of ``fibrousx invert`` (and its function)."""
+    parser.add_argument("case", help="CASE.toml: geometry, the gel's material, boundaries (its loading: the first "
+                        "guess)")
+    parser.add_argument("--beads", required=True, help="CSV x,y,z,ux,uy,uz[,sigma | ,sx,sy,sz] with a '# units:' "
+                        "line")
+    parser.add_argument("--control", choices=("parametric", "field"), default="parametric",
+                        help="what is fitted: parametric = contraction strains, drift, optional material "
+                        "parameters; field = the cell-surface displacement and the drift")
+    parser.add_argument("--units", help="the beads' length unit (nm, um, mm, m, R), if the file does not state it")
+    parser.add_argument("--case-units", help="the case's length unit (default: the beads')")
+    parser.add_argument("--free-material", metavar="NAMES", help="material parameters to fit too, e.g. lambda_c "
+                        "(parametric control)")
+    parser.add_argument("--rotation", action="store_true", help="fit a small rotation of the bead stage too")
+    parser.add_argument("--alpha", type=float, help="field control: the regularisation weight (default: the "
+                        "discrepancy principle with per-bead uncertainties, else the L-curve)")
+    parser.add_argument("--max-iterations", type=int, default=200, help="field control: L-BFGS iterations per "
+                        "weight (default 200)")
+    parser.add_argument("--resume", action="store_true", help="field control: continue an interrupted inversion "
+                        "from its checkpoint beside --out")
+    parser.add_argument("--out", help="output folder (default output/<case name>-inverse)")
+    parser.set_defaults(func=main)
+
+
+def main(args):
+    """``fibrousx invert`` (:func:`add_arguments`); the exit code."""
+    from fibrousx.case import Case
+    from fibrousx.errors import EXIT_FAILED, UserError
+    from fibrousx.run import case_folder
+
+    case = Case.load(args.case)
+    out = Path(args.out) if args.out else case_folder("output", f"{case.name}-inverse")
+    material = tuple(k.strip() for k in args.free_material.split(",")) if args.free_material else ()
+    if args.control == "field":
+        from fibrousx.inverse.field_inversion import invert_field
+
+        if material:
+            raise UserError(f"--free-material {args.free_material}: the field control fits the cell-surface "
+                            "displacement and the drift only; use --control parametric")
+        results = invert_field(case, args.beads, out, units=args.units, case_units=args.case_units,
+                               rotation=args.rotation, alpha=args.alpha, max_iterations=args.max_iterations,
+                               resume=args.resume)
+    else:
+        for flag, given in (("--alpha", args.alpha is not None), ("--resume", args.resume)):
+            if given:
+                raise UserError(f"{flag} belongs to the field control: add --control field")
+        results = invert(case, args.beads, out, units=args.units, case_units=args.case_units, material=material,
+                         rotation=args.rotation)
+    if results["status"] != "converged":
+        if MPI.COMM_WORLD.rank == 0:
+            print(f"fibrousx: failed: {case.name}: {results.get('error')} (see {out / 'results.json'})",
+                  file=sys.stderr, flush=True)
+        return EXIT_FAILED
+    log.info("wrote %s", out)

@@ -1,9 +1,10 @@
 """The field control of the inverse problem: the cell-surface displacement
-m itself (the Dirichlet data on the cell interface Γ) and the gradient of
-the regularised misfit with respect to it, by the adjoint of the discrete
-equations.
+m itself (the Dirichlet data on the cell interface Γ), with a rigid drift
+of the bead stage (t, ω; :func:`fibrousx.inverse.model.rigid_motion`) as
+nuisance parameters, and the gradient of the regularised misfit with
+respect to both, by the adjoint of the discrete equations.
 
-    J(m) = ½ Σ_k |(Q_k S u(m)_k − d_k) / σ_k|² + ½ α ∫_Γ |∇_Γ m|² dΓ
+    J(m, t, ω) = ½ Σ_k |(Q_k S u(m)_k + t + ω × x_k − d_k) / σ_k|² + ½ α ∫_Γ |∇_Γ m|² dΓ
 
 (dΓ = 2π r ds in the axisymmetric model; ∇_Γ m = ∇m (I − n⊗n), which on a
 facet depends on the facet's DOFs only, so the term is a function of the
@@ -20,16 +21,17 @@ rows and columns, zero right-hand side there; K is symmetric), and the
 gradient is the direct term of the beads in cells touching Γ minus the
 adjoint's reaction (K λ)_c on the constrained DOFs, assembled as the action
 of the unconstrained Jacobian form on λ.  The regularisation adds α times
-its own derivative.  The gradient is with respect to the DOF values of m on
-Γ (the ℓ² one); the Riesz representative in the surface-mass inner product
-solves M_Γ G = dJ/dm (:meth:`FieldModel.riesz`), so that an optimiser's
-steps do not depend on the surface mesh.  Interface DOFs that another
-condition also constrains (the symmetry axis, planes) are not controls.
+its own derivative; the drift's gradient is Σ_k (∂(t + ω × x_k)/∂(t, ω))ᵀ r_k.
+The gradient is with respect to the DOF values of m on Γ (the ℓ² one); the
+Riesz representative in the surface-mass inner product solves
+M_Γ G = dJ/dm (:meth:`FieldModel.riesz`), so that an optimiser's steps do
+not depend on the surface mesh.  Interface DOFs that another condition also
+constrains (the symmetry axis, planes) are not controls.
 
-:func:`fit_field` minimises J with L-BFGS-B in lumped-mass scaled
-variables.  Not yet: drift parameters in the field control, the choice of α
-(discrepancy principle, L-curve), the tractions and contractility, MPI for
-the optimisation loop (the gradient itself works on any rank count).
+:func:`fit_field` minimises J at one α with L-BFGS-B in lumped-mass scaled
+variables, on one global vector (:class:`Controls`: each rank's owned
+control DOFs gathered in rank order, the same iteration on every rank);
+:mod:`.regularisation` chooses α.
 """
 
 from __future__ import annotations
@@ -39,20 +41,23 @@ import dolfinx.fem
 import dolfinx.fem.petsc
 import numpy as np
 import ufl
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from fibrousx import compat
 from fibrousx.forms import volume_element
-from fibrousx.inverse.model import BeadModel
+from fibrousx.inverse.model import DRIFT, ROTATION, BeadModel, ForwardFailure, rigid_jacobian, rigid_motion
 
 
 class FieldModel(BeadModel):
     """Bead displacements as a function of the interface data m (a DOF array
-    of the displacement space, of which the control DOFs count), with the
-    adjoint gradient of the regularised misfit of module docstring."""
+    of the displacement space, of which the control DOFs count) and of the
+    stage drift (t, and ω with ``rotation``), with the adjoint gradient of
+    the regularised misfit of module docstring; ``x`` in the case's length
+    unit, bead data passed to the methods in units of R (the model's)."""
 
-    def __init__(self, case, x, alpha=0.0, **kw):
-        super().__init__(case, x, **kw)
+    def __init__(self, case, x, alpha=0.0, rotation=False, **kw):
+        super().__init__(case, x, rotation=rotation, **kw)
         problem = self.problem
         owned = problem.V.dofmap.index_map.size_local * problem.V.dofmap.index_map_bs
         interface = np.zeros(len(problem.u.x.array), dtype=bool)
@@ -61,14 +66,15 @@ class FieldModel(BeadModel):
             interface[bc.dof_indices()[0]] = False
         self.control = interface  # local DOFs (ghosts too) that m sets
         self.owned = owned
+        self.nuisance = (*DRIFT, *(ROTATION if rotation else ()))
         mesh = problem.mesh.mesh
         ds = ufl.Measure("ds", domain=mesh, subdomain_data=problem.mesh.facet_tags)(problem.mesh.tag("cell"))
         n = ufl.FacetNormal(mesh)
         weight = volume_element(mesh, problem.axisymmetric)
-        self.alpha = dolfinx.fem.Constant(mesh, PETSc.ScalarType(alpha))
+        self.alpha = float(alpha)
         g = self.g
         P = ufl.Identity(mesh.geometry.dim) - ufl.outer(n, n)
-        regulariser = 0.5 * self.alpha * ufl.inner(ufl.grad(g) * P, ufl.grad(g) * P) * weight * ds
+        regulariser = 0.5 * ufl.inner(ufl.grad(g) * P, ufl.grad(g) * P) * weight * ds
         self._regulariser = compat.form(regulariser)
         self._regulariser_gradient = compat.form(ufl.derivative(regulariser, g, ufl.TestFunction(problem.V)))
         self._lam = dolfinx.fem.Function(problem.V)
@@ -87,7 +93,7 @@ class FieldModel(BeadModel):
         return {"m": np.zeros_like(p["m"])}
 
     def _describe(self, p):
-        largest = np.abs(p["m"][self.control]).max(initial=0.0)
+        largest = self.problem.mesh.mesh.comm.allreduce(np.abs(p["m"][self.control]).max(initial=0.0), op=MPI.MAX)
         return f"a cell-surface displacement of largest component {largest:.4g} (units of R)"
 
     def _predict(self, p):
@@ -127,18 +133,37 @@ class FieldModel(BeadModel):
         b.destroy()
         return f.x.array.copy()
 
-    def misfit(self, m, beads):
-        """J(m) and the weighted residuals (n, 3) (``beads`` in units of R)."""
+    def predicted(self, m, drift=None):
+        """The model's bead displacements (n, 3, units of R) at the interface
+        data m and the drift (t, ω) (None: none)."""
         self.reach({"m": m})
-        weight = 1.0 if beads.sigma is None else 1.0 / beads.sigma
-        r = (self.map.displacement(self.sampler.values(self.problem.u)) - beads.u) * weight
-        reg = self.problem.mesh.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self._regulariser))
-        return 0.5 * float(np.sum(r * r)) + reg, r * weight
+        u = self.map.displacement(self.sampler.values(self.problem.u))
+        if drift is None or not len(drift):
+            return u
+        drift = np.asarray(drift, dtype=float)
+        return u + rigid_motion(self.x / self.R, drift[:3], drift[3:] if len(drift) > 3 else None)
 
-    def gradient(self, m, beads):
+    def regularisation(self, m):
+        """½ ∫_Γ |∇_Γ m|² dΓ (units of R², α's multiplicand)."""
+        self.reach({"m": m})
+        return self.problem.mesh.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self._regulariser))
+
+    def terms(self, m, beads, drift=None):
+        """(½ χ², ½ ∫_Γ |∇_Γ m|², r/σ² (n, 3)) at (m, drift): χ² = Σ |r/σ|²
+        with r the bead residuals (``beads`` in units of R)."""
+        weight = 1.0 if beads.sigma is None else 1.0 / beads.sigma
+        r = (self.predicted(m, drift) - beads.u) * weight
+        return 0.5 * float(np.sum(r * r)), self.regularisation(m), r * weight
+
+    def misfit(self, m, beads, drift=None):
+        """J (module docstring) and r/σ² (n, 3)."""
+        data, reg, r = self.terms(m, beads, drift)
+        return data + self.alpha * reg, r
+
+    def gradient(self, m, beads, drift=None):
         """dJ/dm, a DOF array nonzero on the control DOFs only (module docstring)."""
         problem, solver = self.problem, self.problem.solver
-        _, r = self.misfit(m, beads)
+        _, r = self.misfit(m, beads, drift)
         direct = self.sampler.transpose(np.einsum("nij,ni->nj", self.map.Q, r))
         A = solver.A
         A.zeroEntries()
@@ -156,9 +181,13 @@ class FieldModel(BeadModel):
         b.destroy()
         lam.x.scatter_forward()
         reaction = self._vector(self._reaction)
-        grad = direct.array - reaction + self._vector(self._regulariser_gradient)
+        grad = direct.array - reaction + self.alpha * self._vector(self._regulariser_gradient)
         grad[~self.control] = 0.0
         return grad
+
+    def drift_gradient(self, r):
+        """dJ/d(t, ω) from r/σ² of :meth:`terms` (module docstring)."""
+        return np.einsum("nik,ni->k", rigid_jacobian(self.x / self.R, len(self.nuisance) > 3), r)
 
     def riesz(self, grad):
         """The representative G of ``grad`` in the surface-mass inner product:
@@ -187,53 +216,128 @@ class FieldModel(BeadModel):
             obj.destroy()
         return f.x.array.copy()
 
+    def lumped_mass(self):
+        """The row sums of the surface mass M_Γ (a DOF array)."""
+        ones = dolfinx.fem.Function(self.problem.V)
+        ones.x.array[:] = 1.0
+        return self._vector(compat.form(ufl.action(self._mass_form, ones)))
+
+
+class Controls:
+    """The control DOFs of a :class:`FieldModel` as one global vector: each
+    rank's owned control DOFs in rank order (the same vector on every rank),
+    and the way back to each rank's DOF array (ghosts from their owners)."""
+
+    def __init__(self, model):
+        self.model = model
+        self.comm = model.problem.mesh.mesh.comm
+        self.local = np.flatnonzero(model.control[: model.owned])
+        sizes = self.comm.allgather(len(self.local))
+        self.offset = int(sum(sizes[: self.comm.rank]))
+        self.size = int(sum(sizes))
+
+    def gather(self, array) -> np.ndarray:
+        """The control entries of a DOF array, global."""
+        return np.concatenate(self.comm.allgather(np.asarray(array)[self.local]))
+
+    def scatter(self, values, base) -> np.ndarray:
+        """``base`` (a DOF array) with its control entries set from the global
+        ``values``, ghosts included."""
+        f = dolfinx.fem.Function(self.model.problem.V)
+        f.x.array[:] = base
+        f.x.array[self.local] = values[self.offset:self.offset + len(self.local)]
+        f.x.scatter_forward()
+        return f.x.array.copy()
+
+    def coordinates(self) -> np.ndarray:
+        """(x, y, z, component) of each global control DOF: the key that
+        matches a checkpoint to the mesh on any number of ranks."""
+        V = self.model.problem.V
+        bs = V.dofmap.index_map_bs
+        x = V.tabulate_dof_coordinates()
+        return np.concatenate(self.comm.allgather(
+            np.column_stack([x[self.local // bs], self.local % bs]).reshape(-1, 4)))
+
 
 #: The surface-L² size (units of R times √area) of L-BFGS's first step, which
-#: scipy makes of unit length in its variables.
+#: scipy makes of unit length in its variables; the drift's translation (R)
+#: and rotation (rad) have the same unit step.
 FIRST_STEP = 0.02
 #: Bound on each component of the cell-surface displacement, in units of R
 #: (the line search's trial steps stay where the forward solve can go).
 MAX_DISPLACEMENT = 0.5
+#: A trial point of the line search whose forward solve fails gets the
+#: value TRIAL_PENALTY (|J| + 1) at the last point evaluated, so that the
+#: line search steps back; more than MAX_FAILED_TRIALS in a row end the fit.
+TRIAL_PENALTY, MAX_FAILED_TRIALS = 1e3, 5
+#: L-BFGS-B's stopping tolerances (relative decrease of J; largest projected
+#: gradient component in the scaled variables).
+FTOL, GTOL = 1e-10, 1e-8
 
 
-def fit_field(model, beads, m0=None, max_iterations=200, log=None) -> dict:
-    """Minimise J(m) (module docstring) over the control DOFs with L-BFGS-B
-    (scipy), each component within ±:data:`MAX_DISPLACEMENT`, in the
-    variables z = √w m / :data:`FIRST_STEP`, w the lumped surface mass of
-    each control DOF, so that the Euclidean gradient in z is the lumped Riesz
-    gradient and the iteration does not depend on the surface mesh's
-    spacing.  One process only (the control vector is the rank's DOFs).
-    Starts from ``m0``, by default the case's affine contraction.  Returns
-    the interface data m, the misfit history and the counts."""
+def fit_field(model, beads, m0=None, drift0=None, max_iterations=200, log=None, on_iteration=None,
+              controls=None) -> dict:
+    """Minimise J(m, t, ω) (module docstring) at the model's α over the
+    control DOFs and the drift with L-BFGS-B (scipy), each component of m
+    within ±:data:`MAX_DISPLACEMENT`, in the variables z = (√w m, t, ω) /
+    :data:`FIRST_STEP`, w the lumped surface mass of each control DOF, so
+    that the Euclidean gradient in z is the lumped Riesz gradient and the
+    iteration does not depend on the surface mesh's spacing.  The vector is
+    global (:class:`Controls`): every rank runs the same iteration.  Starts
+    from ``m0`` (a DOF array; by default the case's affine contraction) and
+    ``drift0`` (zero); a line-search trial whose forward solve fails is
+    stepped back from (:data:`TRIAL_PENALTY`); ``on_iteration(k, m, drift, J, ½χ², ½∫|∇_Γ m|²)``
+    after each iteration.  Returns m, the drift, ½χ², ½∫|∇_Γ m|², the misfit history
+    (J per iteration) and the counts."""
     from scipy.optimize import minimize
 
-    from fibrousx.inverse.model import InverseError
+    controls = controls or Controls(model)
+    nd = len(model.nuisance)
+    scale = np.concatenate([np.sqrt(controls.gather(model.lumped_mass())), np.ones(nd)]) / FIRST_STEP
+    base = model.affine(model.case.contraction) if m0 is None else np.array(m0, dtype=float)
+    drift = np.zeros(nd) if drift0 is None else np.asarray(drift0, dtype=float)
+    history, evaluations, failed = [], [0], [0]
+    last = {}
 
-    if model.problem.mesh.mesh.comm.size > 1:
-        raise InverseError("the field control runs on one process (no mpirun) for now")
-    dofs = np.flatnonzero(model.control)
-    ones = dolfinx.fem.Function(model.problem.V)
-    ones.x.array[:] = 1.0
-    lumped = model._vector(compat.form(ufl.action(model._mass_form, ones)))[dofs]
-    scale = np.sqrt(lumped) / FIRST_STEP
-    m = model.affine(model.case.contraction) if m0 is None else np.array(m0, dtype=float)
-    history = []
-
-    def full(z):
-        out = m.copy()
-        out[dofs] = z / scale
-        return out
+    def split(z):
+        x = z / scale
+        return controls.scatter(x[:controls.size], base), x[controls.size:]
 
     def objective(z):
-        value, _ = model.misfit(full(z), beads)
-        grad = model.gradient(full(z), beads)[dofs] / scale
-        history.append(float(value))
-        if log:
-            log(f"field misfit {value:.6g}")
-        return value, grad
+        m, d = split(z)
+        try:
+            data, reg, r = model.terms(m, beads, d)
+        except ForwardFailure as exc:
+            failed[0] += 1
+            if "grad" not in last or failed[0] > MAX_FAILED_TRIALS:
+                raise
+            model.counts["failed_trials"] = model.counts.get("failed_trials", 0) + 1
+            if log:
+                log(f"a trial step failed ({exc}); the line search steps back")
+            return TRIAL_PENALTY * (abs(last["terms"][0]) + 1.0), last["grad"]
+        failed[0] = 0
+        grad = np.concatenate([controls.gather(model.gradient(m, beads, d)), model.drift_gradient(r)]) / scale
+        evaluations[0] += 1
+        last.update(z=z.copy(), terms=(data + model.alpha * reg, data, reg), grad=grad)
+        return data + model.alpha * reg, grad
 
-    box = [(-MAX_DISPLACEMENT * w, MAX_DISPLACEMENT * w) for w in scale]
-    sol = minimize(objective, np.clip(m[dofs], -MAX_DISPLACEMENT, MAX_DISPLACEMENT) * scale, jac=True,
-                   method="L-BFGS-B", bounds=box, options={"maxiter": max_iterations, "ftol": 1e-14, "gtol": 1e-10})
-    return {"m": full(sol.x), "misfit_history": history, "iterations": int(sol.nit), "evaluations": int(sol.nfev),
-            "success": bool(sol.success), "message": str(sol.message), "counts": dict(model.counts)}
+    def callback(z):
+        if not np.array_equal(z, last.get("z")):
+            objective(z)
+        value, data, reg = last["terms"]
+        history.append(float(value))
+        if on_iteration:
+            on_iteration(len(history), *split(z), value, data, reg)
+        if log:
+            log(f"α = {model.alpha:.4g}, iteration {len(history)}: J = {value:.6g} (½χ² = {data:.6g}, "
+                f"½∫|∇m|² = {reg:.4g})")
+
+    start = np.concatenate([np.clip(controls.gather(base), -MAX_DISPLACEMENT, MAX_DISPLACEMENT), drift]) * scale
+    box = [(-MAX_DISPLACEMENT * w, MAX_DISPLACEMENT * w) for w in scale[:controls.size]] + [(None, None)] * nd
+    sol = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=box, callback=callback,
+                   options={"maxiter": max_iterations, "ftol": FTOL, "gtol": GTOL})
+    m, d = split(sol.x)
+    data, reg, _ = model.terms(m, beads, d)
+    return {"m": m, "drift": d, "data": data, "regularisation": reg, "misfit_history": history,
+            "iterations": int(sol.nit), "evaluations": evaluations[0], "success": bool(sol.success),
+            "message": str(sol.message), "counts": dict(model.counts)}

@@ -78,6 +78,22 @@ def _unit_strain(V, centre, along_axis):
     return G.x.array.copy()
 
 
+def rigid_motion(x, t, w=None):
+    """The stage drift t + ω × x at the points ``x`` (n, 3): a translation and
+    a small rotation (``w`` None: none)."""
+    return np.asarray(t, dtype=float) + (0.0 if w is None else np.cross(w, x))
+
+
+def rigid_jacobian(x, rotation=False):
+    """∂(t + ω × x)/∂(t, ω) at the points ``x`` (n, 3): shape (n, 3, 3 or 6)."""
+    n = len(x)
+    J = np.zeros((n, 3, 6 if rotation else 3))
+    J[:, :, :3] = np.eye(3)
+    for k in range(3 if rotation else 0):  # ∂(ω × x)/∂ω_k = e_k × x
+        J[:, :, 3 + k] = np.cross(np.eye(3)[k], x)
+    return J
+
+
 def parameter_names(case, material=(), rotation=False) -> tuple:
     """The parameters of an inversion of ``case``: ε_a, ε_b, the material
     parameters named in ``material``, the drift t (and ω); refuses a case
@@ -325,23 +341,17 @@ class BeadModel:
         p = self.split(values)
         self.solve(values)
         u = self.map.displacement(self.sampler.values(self.problem.u)) * self.R
-        t = np.array([p.get(k, 0.0) for k in DRIFT])
-        w = np.array([p.get(k, 0.0) for k in ROTATION])
-        return u + t + np.cross(w, self.x)
+        return u + rigid_motion(self.x, [p[k] for k in DRIFT], [p.get(k, 0.0) for k in ROTATION])
 
     def jacobian(self, values):
         """∂(bead displacements)/∂p, shape (n, 3, len(names))."""
         self.solve(values)
         w = self.sensitivities()
-        n = len(self.x)
-        J = np.zeros((n, 3, len(self.names)))
+        rigid = rigid_jacobian(self.x, self.rotation)
+        nuisance = (*DRIFT, *ROTATION)
+        J = np.zeros((len(self.x), 3, len(self.names)))
         for j, name in enumerate(self.names):
-            if name in w:
-                J[:, :, j] = self._field_at_beads(w[name])
-            elif name in DRIFT:
-                J[:, DRIFT.index(name), j] = 1.0
-            else:  # ω × x: ∂/∂ω_k = e_k × x
-                J[:, :, j] = np.cross(np.eye(3)[ROTATION.index(name)], self.x)
+            J[:, :, j] = self._field_at_beads(w[name]) if name in w else rigid[:, :, nuisance.index(name)]
         return J
 
     def destroy(self):

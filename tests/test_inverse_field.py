@@ -1,0 +1,122 @@
+"""The field control of the inverse problem end to end (``fibrousx invert
+--control field``): the cell-surface displacement, the stage drift, the
+regularisation weight, checkpoint and resume, the outputs.
+
+A prolate spheroid (α = 0.4) in the axisymmetric model, fibrous gel,
+ε_a = 0.1, ε_b = 0.3 (volume contraction 0.51); beads at random 3D
+positions in the shell 1.6 R < ρ < 4 R.  Synthetic data from the forward
+solver on a finer and different mesh (h_cell 0.06, growth 0.3) than the
+inversion's (h_cell 0.15, growth 0.5): no inverse crime.  The case's
+loading (volume contraction 0.3, β = 0.8) is the (wrong) start.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+MATERIAL = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 10.0, "lambda_c": 1.04, "m": 5.0}
+#: ε_a, ε_b, drift t (units of R)
+TRUTH = np.array([0.1, 0.3, 0.02, -0.01, 0.03])
+TOML = ('schema = 2\nname = "spheroid"\n[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nalpha = 0.4\nL = 8.0\n'
+        'h_cell = 0.15\ngrowth = 0.5\nh_max = 1.5\n[material]\n'
+        + "".join(f"{k} = {v!r}\n" for k, v in MATERIAL.items()).replace("'", '"')
+        + "[loading]\nvolume_contraction = 0.3\nbeta = 0.8\n")
+
+
+def case(h_cell=0.15, growth=0.5):
+    from fibrousx.case import Case
+
+    return Case.from_dict({"geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 0.4, "L": 8.0,
+                                        "h_cell": h_cell, "growth": growth, "h_max": 1.5},
+                           "material": MATERIAL, "loading": {"volume_contraction": 0.3, "beta": 0.8}},
+                          name="spheroid")
+
+
+def shell(n, seed=1):
+    rng = np.random.default_rng(seed)
+    d = rng.standard_normal((n, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    return d * rng.uniform(1.6, 4.0, n)[:, None]
+
+
+@pytest.fixture(scope="module")
+def data():
+    """200 bead positions and their displacements at TRUTH (drift included) from the fine mesh."""
+    from fibrousx.inverse.model import BeadModel
+
+    x = shell(200)
+    fine = BeadModel(case(0.06, 0.3), x, comm=MPI.COMM_SELF)
+    u = fine.displacements(TRUTH)
+    fine.destroy()
+    return x, u
+
+
+def bead_file(path, x, u, sigma=None):
+    rows = np.hstack([x, u] + ([np.full((len(x), 1), sigma)] if sigma is not None else []))
+    header = "x,y,z,ux,uy,uz" + (",sigma" if sigma is not None else "")
+    path.write_text("# units: R\n" + header + "\n" + "\n".join(",".join(f"{v:.12g}" for v in r) for r in rows) + "\n")
+    return str(path)
+
+
+def surface_error(res):
+    """Relative L²(Γ) error of the recovered surface displacement against
+    the true affine interface data (ε_a, ε_b of TRUTH) on the inversion's mesh."""
+    import dolfinx.fem
+    import ufl
+
+    from fibrousx.inverse.field import Controls, FieldModel
+    from fibrousx.loading import Contraction
+
+    model = FieldModel(case(), shell(5), comm=MPI.COMM_SELF)
+    controls = Controls(model)
+    key = {tuple(np.round(c, 9)): i for i, c in enumerate(controls.coordinates())}
+    stored = res["surface_displacement"]
+    m = np.zeros_like(model.g.x.array)
+    order = [key[tuple(np.round([*c, k], 9))] for c, k in zip(stored["coordinates"], stored["component"])]
+    values = np.zeros(controls.size)
+    values[order] = stored["value"]
+    m = controls.scatter(values, m)
+    exact = np.where(model.control, model.affine(Contraction(*TRUTH[:2])), 0.0)
+    F = dolfinx.fem.Function(model.problem.V)
+
+    def norm(a):
+        F.x.array[:] = a
+        return np.sqrt(dolfinx.fem.assemble_scalar(dolfinx.fem.form(ufl.action(ufl.action(model._mass_form, F), F))))
+
+    out = norm(np.where(model.control, m, 0.0) - exact) / norm(exact)
+    model.destroy()
+    return out
+
+
+def invert(tmp_path, x, u, *flags, sigma=None, out="out"):
+    from fibrousx.cli import main
+
+    (tmp_path / "case.toml").write_text(TOML)
+    code = main(["invert", str(tmp_path / "case.toml"), "--beads", bead_file(tmp_path / "beads.csv", x, u, sigma),
+                 "--control", "field", "--out", str(tmp_path / out), *flags])
+    return code, (json.loads((tmp_path / out / "results.json").read_text()) if code in (0, 1) else None)
+
+
+def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
+    """1 % noise with σ given: the chosen α gives χ² ≈ N (τ = 1); the
+    surface displacement within 10 % (relative L²(Γ), the issue's bound), the
+    drift recovered; the folder holds the fields, the plots, a solution
+    file that `fibrousx sample` reads (its values on Γ are the recovered m)."""
+    x, u = data
+    sigma = 0.01 * np.abs(u).max()
+    noisy = u + sigma * np.random.default_rng(2).standard_normal(u.shape)
+    code, res = invert(tmp_path, x, noisy, sigma=sigma)
+    assert code == 0, res
+    path = res["alpha"]["path"]
+    print("path", [(e["alpha"], e["chi2"], e["regularisation"], e["iterations"]) for e in path])
+    print("chosen", res["alpha"]["value"], res["alpha"]["criterion"], "chi2/N", res["chi2"] / u.size)
+    error = surface_error(res)
+    print("surface error", error, "drift", res["drift"], "cost", res["cost"], res["cost_in_forward_solves"])
+    assert "discrepancy principle" in res["alpha"]["criterion"]
+    assert abs(res["chi2"] / u.size - 1) < 0.02
+    assert error < 0.1
+    assert np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max() < 3e-3
+    for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
+        assert (tmp_path / "out" / f).exists(), f
