@@ -120,3 +120,133 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
     assert np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max() < 3e-3
     for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
         assert (tmp_path / "out" / f).exists(), f
+
+
+def test_l_curve_without_uncertainties(data, tmp_path):
+    """No σ: α at the L-curve's corner, from a continuation that ends on
+    χ²'s plateau; the surface displacement within 10 % at 1 % noise."""
+    x, u = data
+    noisy = u + 0.01 * np.abs(u).max() * np.random.default_rng(3).standard_normal(u.shape)
+    code, res = invert(tmp_path, x, noisy)
+    assert code == 0, res
+    path = res["alpha"]["path"]
+    print("path", [(e["alpha"], e["chi2"], e["regularisation"], e["iterations"]) for e in path])
+    print("chosen", res["alpha"]["value"], res["alpha"]["criterion"])
+    error = surface_error(res)
+    print("surface error", error)
+    alphas = sorted(e["alpha"] for e in path)
+    assert res["alpha"]["criterion"].startswith("L-curve") and alphas[0] < res["alpha"]["value"] < alphas[-1]
+    assert error < 0.1
+
+
+def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
+    """An inversion interrupted at its 12th gradient leaves a checkpoint and
+    no results folder; --resume ends where an uninterrupted run ends."""
+    from fibrousx.inverse import checkpoint
+    from fibrousx.inverse.field import FieldModel
+
+    x, u = data
+    sigma = 0.01 * np.abs(u).max()
+    noisy = u + sigma * np.random.default_rng(4).standard_normal(u.shape)
+    flags = ["--alpha", "700"]
+    code, whole = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="whole")
+    assert code == 0
+    original, calls = FieldModel.gradient, [0]
+
+    def interrupted(self, *args):
+        calls[0] += 1
+        if calls[0] == 12:
+            raise KeyboardInterrupt
+        return original(self, *args)
+
+    monkeypatch.setattr(FieldModel, "gradient", interrupted)
+    code, _ = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="part")
+    assert code == 130 and not (tmp_path / "part").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".part")] == [".part.checkpoint.npz"]
+    monkeypatch.setattr(FieldModel, "gradient", original)
+    code, resumed = invert(tmp_path, x, noisy, *flags, "--resume", sigma=sigma, out="part")
+    assert code == 0 and not checkpoint.path_for(tmp_path / "part").exists()
+    a, b = np.array(whole["surface_displacement"]["value"]), np.array(resumed["surface_displacement"]["value"])
+    print("resume", np.abs(a - b).max() / np.abs(a).max(), whole["chi2"], resumed["chi2"],
+          resumed["misfit_history"][:3])
+    assert resumed["misfit_history"][0]["iteration"] == 1 and len(resumed["misfit_history"]) > 10
+    assert np.abs(a - b).max() < 1e-3 * np.abs(a).max()
+    assert abs(whole["chi2"] - resumed["chi2"]) < 1e-4 * whole["chi2"]
+
+
+def test_solution_file_holds_the_fitted_field(data, tmp_path):
+    """`fibrousx sample` on the field inversion's folder at the beads gives
+    the fitted displacements less the drift."""
+    from fibrousx.cli import main
+
+    x, u = data
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "5")
+    assert code == 0
+    (tmp_path / "p.csv").write_text("x,y,z\n" + "\n".join(",".join(f"{v:.17g}" for v in p) for p in x) + "\n")
+    assert main(["sample", str(tmp_path / "out"), "--points", str(tmp_path / "p.csv"),
+                 "--out", str(tmp_path / "s.csv")]) == 0
+    sampled = np.loadtxt(tmp_path / "s.csv", delimiter=",", skiprows=1)[:, 3:]
+    fitted = np.array(res["beads"]["fitted"]) - np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")])
+    assert np.abs(sampled - fitted).max() < 5e-10 * np.abs(fitted).max()  # measured 1.4e-10 (10 digits), tolerance 5e-10
+
+
+def test_tractions_in_the_results(data, tmp_path):
+    """With :mod:`fibrousx.tractions`: the surface forces of the fitted
+    state balance (zero net force), the contractility is positive for a
+    contracting cell, both in results.json."""
+    pytest.importorskip("fibrousx.tractions")
+    x, u = data
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "20")
+    assert code == 0
+    t = res["tractions"]
+    forces = np.array(t["forces"])
+    print("tractions", t["net_force"], t["contractility"], t["force_dipole"])
+    assert t["available"] and t["contractility"] > 0
+    assert np.abs(t["net_force"]).max() < 1e-6 * np.abs(forces).sum()
+
+
+@pytest.mark.parametrize("flags, beads, message", [
+    (["--control", "field", "--alpha", "-1"], 40, "--alpha -1: the regularisation weight must be a finite number ≥ 0"),
+    (["--control", "field", "--alpha", "nan"], 40, "--alpha nan: the regularisation weight"),
+    (["--control", "field"], 10, "10 beads for the field control, which needs at least 30"),
+    (["--alpha", "1"], 40, "--alpha belongs to the field control: add --control field"),
+    (["--resume"], 40, "--resume belongs to the field control"),
+    (["--control", "field", "--free-material", "lambda_c"], 40, "the field control fits the cell-surface"),
+    (["--control", "field", "--resume"], 40, "--resume: no checkpoint"),
+    (["--control", "field", "--max-iterations", "0"], 40, "--max-iterations 0: give at least 1"),
+])
+def test_bad_input_is_one_sentence_before_any_solve(tmp_path, capsys, flags, beads, message):
+    from fibrousx.cli import main
+
+    (tmp_path / "case.toml").write_text(TOML)
+    x = shell(beads)
+    code = main(["invert", str(tmp_path / "case.toml"), "--beads", bead_file(tmp_path / "b.csv", x, 0 * x),
+                 "--out", str(tmp_path / "out"), *flags])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.csv", "case.toml"]  # nothing written
+
+
+@pytest.mark.mpi
+def test_two_ranks_equal_one(data):
+    """The field fit (α fixed, 15 iterations) on all ranks equals the serial
+    fit on each rank's own copy of the mesh: the optimiser sees one global
+    vector."""
+    from fibrousx.inverse.beads import Beads
+    from fibrousx.inverse.field import Controls, FieldModel, fit_field
+
+    x, u = data
+    b = Beads(x, u, None, np.arange(len(x)), "R")
+    out = []
+    for comm in (MPI.COMM_SELF, MPI.COMM_WORLD):
+        model = FieldModel(case(), x, alpha=1e-3, comm=comm)
+        controls = Controls(model)
+        res = fit_field(model, b, max_iterations=15, controls=controls)
+        c = controls.coordinates()
+        order = np.lexsort(c.T[::-1])
+        out.append((controls.gather(res["m"])[order], res["drift"], res["data"]))
+        model.destroy()
+    (m1, d1, j1), (m2, d2, j2) = out
+    print("mpi", np.abs(m1 - m2).max(), np.abs(d1 - d2).max(), abs(j1 - j2) / j1)
+    assert np.abs(m1 - m2).max() < 1e-6 * np.abs(m1).max()
+    assert np.abs(d1 - d2).max() < 1e-6 and abs(j1 - j2) < 1e-6 * j1
