@@ -11,6 +11,7 @@ loading (volume contraction 0.3, β = 0.8) is the (wrong) start.
 """
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -91,10 +92,16 @@ def surface_error(res):
 
 
 def invert(tmp_path, x, u, *flags, sigma=None, out="out"):
+    """``fibrousx invert --control field`` on the beads (x, u[, σ]) in
+    ``tmp_path`` (the same folder on every rank); (exit code, results)."""
     from fibrousx.cli import main
 
-    (tmp_path / "case.toml").write_text(TOML)
-    code = main(["invert", str(tmp_path / "case.toml"), "--beads", bead_file(tmp_path / "beads.csv", x, u, sigma),
+    comm = MPI.COMM_WORLD
+    if comm.rank == 0:
+        (tmp_path / "case.toml").write_text(TOML)
+        bead_file(tmp_path / "beads.csv", x, u, sigma)
+    comm.barrier()
+    code = main(["invert", str(tmp_path / "case.toml"), "--beads", str(tmp_path / "beads.csv"),
                  "--control", "field", "--out", str(tmp_path / out), *flags])
     return code, (json.loads((tmp_path / out / "results.json").read_text()) if code in (0, 1) else None)
 
@@ -174,15 +181,27 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
     assert abs(whole["chi2"] - resumed["chi2"]) < 1e-4 * whole["chi2"]
 
 
-def test_solution_file_holds_the_fitted_field(data, tmp_path):
+@pytest.fixture
+def shared(tmp_path_factory):
+    """A fresh folder, the same on every rank."""
+    comm = MPI.COMM_WORLD
+    return Path(comm.bcast(str(tmp_path_factory.mktemp("field")) if comm.rank == 0 else None, root=0))
+
+
+@pytest.mark.mpi
+def test_solution_file_holds_the_fitted_field(data, shared):
     """`fibrousx sample` on the field inversion's folder at the beads gives
-    the fitted displacements less the drift."""
+    the fitted displacements less the drift (on any rank count: the whole
+    command, checkpoint and outputs, under mpirun)."""
     from fibrousx.cli import main
 
     x, u = data
+    tmp_path = shared
     code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "5")
     assert code == 0
-    (tmp_path / "p.csv").write_text("x,y,z\n" + "\n".join(",".join(f"{v:.17g}" for v in p) for p in x) + "\n")
+    if MPI.COMM_WORLD.rank == 0:
+        (tmp_path / "p.csv").write_text("x,y,z\n" + "\n".join(",".join(f"{v:.17g}" for v in p) for p in x) + "\n")
+    MPI.COMM_WORLD.barrier()
     assert main(["sample", str(tmp_path / "out"), "--points", str(tmp_path / "p.csv"),
                  "--out", str(tmp_path / "s.csv")]) == 0
     sampled = np.loadtxt(tmp_path / "s.csv", delimiter=",", skiprows=1)[:, 3:]
@@ -248,5 +267,6 @@ def test_two_ranks_equal_one(data):
         model.destroy()
     (m1, d1, j1), (m2, d2, j2) = out
     print("mpi", np.abs(m1 - m2).max(), np.abs(d1 - d2).max(), abs(j1 - j2) / j1)
-    assert np.abs(m1 - m2).max() < 1e-6 * np.abs(m1).max()
-    assert np.abs(d1 - d2).max() < 1e-6 and abs(j1 - j2) < 1e-6 * j1
+    # measured (2 ranks) 4.7e-12 of the largest m, 6.3e-15 (drift), 7.4e-12 (χ²); tolerances 2e-11, 2e-14, 3e-11
+    assert np.abs(m1 - m2).max() < 2e-11 * np.abs(m1).max()
+    assert np.abs(d1 - d2).max() < 2e-14 and abs(j1 - j2) < 3e-11 * j1
