@@ -217,10 +217,25 @@ class FieldModel(BeadModel):
         return f.x.array.copy()
 
     def lumped_mass(self):
-        """The row sums of the surface mass M_Γ (a DOF array)."""
+        """The surface mass M_Γ lumped by scaling its diagonal (Hinton, Rock
+        and Zienkiewicz) to the total of its row sums over the control DOFs:
+        positive on quadratic triangles too, whose vertex row sums vanish."""
+        M = dolfinx.fem.petsc.assemble_matrix(self._mass)
+        M.assemble()
+        d = M.createVecLeft()
+        M.getDiagonal(d)
+        f = dolfinx.fem.Function(self.problem.V)
+        d.copy(f.x.petsc_vec)
+        f.x.scatter_forward()
+        M.destroy()
+        d.destroy()
         ones = dolfinx.fem.Function(self.problem.V)
         ones.x.array[:] = 1.0
-        return self._vector(compat.form(ufl.action(self._mass_form, ones)))
+        rows = self._vector(compat.form(ufl.action(self._mass_form, ones)))
+        mine = self.control[: self.owned]
+        comm = self.problem.mesh.mesh.comm
+        total, diagonal = (comm.allreduce(float(a[: self.owned][mine].sum())) for a in (rows, f.x.array))
+        return f.x.array * (total / diagonal)
 
 
 class Controls:

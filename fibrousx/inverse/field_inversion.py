@@ -11,7 +11,8 @@ iteration it failed at; an interrupt leaves the checkpoint, which
 before any mesh is built.
 
 Output folder: ``results.json`` (the case; bead counts; the chosen α, its
-criterion and the continuation's path (α, χ², ∫_Γ|∇_Γ m|², iterations);
+criterion and the continuation's path (α, χ², ∫_Γ|∇_Γ m|², iterations, PDE
+work and seconds per α);
 the drift; the misfit history per iteration; per-bead residuals; the
 surface displacement's size; the surface forces, net force, contractility
 and force dipole (:mod:`fibrousx.tractions`); the cost in PDE work beside
@@ -31,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -240,6 +242,7 @@ def _continue(model, scaled, used, alpha, max_iterations, resume, key, where, re
                             "regularisation": 2 * reg})
             save({"alpha": a, "iteration": done + k}, controls.gather(m), d)
 
+        before, tic = dict(model.counts), time.perf_counter()
         try:
             fitted = fit_field(model, scaled, m0, d0, max(max_iterations - done, 1), on_iteration=on_iteration,
                                controls=controls, log=lambda text: log.info("[%s] %s", name, text))
@@ -249,7 +252,9 @@ def _continue(model, scaled, used, alpha, max_iterations, resume, key, where, re
                                  "last iteration)") from None
         entry = {"alpha": a, "chi2": 2 * fitted["data"], "regularisation": 2 * fitted["regularisation"],
                  "iterations": done + fitted["iterations"], "evaluations": fitted["evaluations"],
-                 "success": fitted["success"], "message": fitted["message"], "refinement": refinement}
+                 "success": fitted["success"], "message": fitted["message"], "refinement": refinement,
+                 "counts": {k: v - before.get(k, 0) for k, v in model.counts.items()},
+                 "seconds": time.perf_counter() - tic}
         path.append(entry)
         ms.append(controls.gather(fitted["m"]))
         drifts.append(fitted["drift"])
