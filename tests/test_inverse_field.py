@@ -17,29 +17,12 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-MATERIAL = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 10.0, "lambda_c": 1.04, "m": 5.0}
-#: ε_a, ε_b, drift t (units of R)
-TRUTH = np.array([0.1, 0.3, 0.02, -0.01, 0.03])
+from test_inverse import MATERIAL, TRUTH, case, shell  # the parametric tests' gel, truth (ε_a, ε_b, drift), case, beads
+
 TOML = ('schema = 2\nname = "spheroid"\n[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nalpha = 0.4\nL = 8.0\n'
         'h_cell = 0.15\ngrowth = 0.5\nh_max = 1.5\n[material]\n'
         + "".join(f"{k} = {v!r}\n" for k, v in MATERIAL.items()).replace("'", '"')
         + "[loading]\nvolume_contraction = 0.3\nbeta = 0.8\n")
-
-
-def case(h_cell=0.15, growth=0.5):
-    from fibrousx.case import Case
-
-    return Case.from_dict({"geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 0.4, "L": 8.0,
-                                        "h_cell": h_cell, "growth": growth, "h_max": 1.5},
-                           "material": MATERIAL, "loading": {"volume_contraction": 0.3, "beta": 0.8}},
-                          name="spheroid")
-
-
-def shell(n, seed=1):
-    rng = np.random.default_rng(seed)
-    d = rng.standard_normal((n, 3))
-    d /= np.linalg.norm(d, axis=1)[:, None]
-    return d * rng.uniform(1.6, 4.0, n)[:, None]
 
 
 @pytest.fixture(scope="module")
@@ -270,3 +253,50 @@ def test_two_ranks_equal_one(data):
     # measured (2 ranks) 4.7e-12 of the largest m, 6.3e-15 (drift), 7.4e-12 (χ²); tolerances 2e-11, 2e-14, 3e-11
     assert np.abs(m1 - m2).max() < 2e-11 * np.abs(m1).max()
     assert np.abs(d1 - d2).max() < 2e-14 and abs(j1 - j2) < 3e-11 * j1
+
+
+def test_tractions_reach_the_outputs_in_the_users_units(data, tmp_path, monkeypatch):
+    """The glue to :mod:`fibrousx.tractions` (its API: ``surface_forces(problem,
+    tag)`` → (nodal forces on V, facet tractions), ``contractility(points,
+    forces)``, ``force_dipole(points, forces)``), with a stand-in whose nodal
+    "forces" are the displacement itself: results.json holds them on the
+    cell-surface nodes, times the force unit (a case with R = 2, E_b = 3:
+    force unit 12), with their sum as the net force."""
+    import sys
+    import types
+
+    import dolfinx.fem
+
+    fake = types.ModuleType("fibrousx.tractions")
+
+    def surface_forces(problem, tag):
+        assert tag == "cell"
+        f = dolfinx.fem.Function(problem.V)
+        f.x.array[:] = problem.u.x.array
+        return f, None
+
+    fake.surface_forces = surface_forces
+    fake.contractility = lambda points, forces: MPI.COMM_WORLD.allreduce(float(np.abs(forces).sum()))
+    fake.force_dipole = lambda points, forces: np.eye(3)
+    monkeypatch.setitem(sys.modules, "fibrousx.tractions", fake)
+    x, u = data
+    (tmp_path / "case.toml").write_text(TOML.replace("R = 1.0", "R = 2.0").replace("L = 8.0", "L = 16.0")
+                                        .replace("h_cell = 0.15", "h_cell = 0.3").replace("h_max = 1.5", "h_max = 3.0")
+                                        .replace("E_b = 1.0", "E_b = 3.0"))
+    from fibrousx.cli import main
+
+    code = main(["invert", str(tmp_path / "case.toml"), "--beads", bead_file(tmp_path / "b.csv", 2 * x, 2 * u),
+                 "--control", "field", "--alpha", "1e-3", "--max-iterations", "3", "--out", str(tmp_path / "out")])
+    assert code == 0
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    t, s = res["tractions"], res["surface_displacement"]
+    forces, points = np.array(t["forces"]), np.array(t["points"])
+    on_surface = {tuple(np.round(p, 8)) for p in np.array(s["coordinates"])[:, :2]}
+    assert len(points) > 10 and all(tuple(np.round(p, 8)) in on_surface for p in points[points[:, 0] > 1e-9])
+    # the stand-in's forces are u / R (model units) times E_b R²: 6 u, u in the user's unit
+    u_by_dof = {(tuple(np.round(c[:2], 8)), k): v for c, k, v in zip(s["coordinates"], s["component"], s["value"])}
+    checked = [(f[k], 6 * u_by_dof[(tuple(np.round(p, 8)), k)]) for p, f in zip(points, forces) for k in range(2)
+               if (tuple(np.round(p, 8)), k) in u_by_dof]
+    assert len(checked) > 10 and np.allclose(*zip(*checked), rtol=1e-12, atol=1e-14)
+    assert np.allclose(t["net_force"], forces.sum(axis=0)) and t["contractility"] == pytest.approx(np.abs(forces).sum())
+    assert (tmp_path / "out" / "displacement.bp").is_dir()

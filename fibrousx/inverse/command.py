@@ -1,5 +1,8 @@
 """One parametric inversion end to end (``fibrousx invert``): check the
-input, fit, write ``results.json`` and the plots into the output folder.
+input, fit, write ``results.json`` and the plots into the output folder;
+the command's arguments (:func:`add_arguments`) and its entry
+(:func:`main`), which hands ``--control field`` to
+:mod:`.field_inversion`.
 
 Every input check comes before any mesh is built (:mod:`.beads`,
 :func:`fibrousx.inverse.model.parameter_names`); beads that the mesh does

@@ -281,7 +281,8 @@ FIRST_STEP = 0.02
 #: Bound on each component of the cell-surface displacement, in units of R
 #: (the line search's trial steps stay where the forward solve can go).
 MAX_DISPLACEMENT = 0.5
-#: A trial point of the line search whose forward solve fails gets the
+#: A trial point of the line search is reached by Newton from the last
+#: converged state, without load stepping; one whose forward solve fails gets the
 #: value TRIAL_PENALTY (|J| + 1) at the last point evaluated, so that the
 #: line search steps back; more than MAX_FAILED_TRIALS in a row end the fit.
 TRIAL_PENALTY, MAX_FAILED_TRIALS = 1e3, 5
@@ -300,8 +301,8 @@ def fit_field(model, beads, m0=None, drift0=None, max_iterations=200, log=None, 
     iteration does not depend on the surface mesh's spacing.  The vector is
     global (:class:`Controls`): every rank runs the same iteration.  Starts
     from ``m0`` (a DOF array; by default the case's affine contraction) and
-    ``drift0`` (zero); a line-search trial whose forward solve fails is
-    stepped back from (:data:`TRIAL_PENALTY`); ``on_iteration(k, m, drift, J, ½χ², ½∫|∇_Γ m|²)``
+    ``drift0`` (zero); a line-search trial whose Newton fails from the last
+    converged state is stepped back from (:data:`TRIAL_PENALTY`); ``on_iteration(k, m, drift, J, ½χ², ½∫|∇_Γ m|²)``
     after each iteration.  Returns m, the drift, ½χ², ½∫|∇_Γ m|², the misfit history
     (J per iteration) and the counts."""
     from scipy.optimize import minimize
@@ -320,6 +321,7 @@ def fit_field(model, beads, m0=None, drift0=None, max_iterations=200, log=None, 
 
     def objective(z):
         m, d = split(z)
+        model.load_stepping = "grad" not in last  # the first point is reached by load stepping, trials are not
         try:
             data, reg, r = model.terms(m, beads, d)
         except ForwardFailure as exc:
@@ -349,8 +351,11 @@ def fit_field(model, beads, m0=None, drift0=None, max_iterations=200, log=None, 
 
     start = np.concatenate([np.clip(controls.gather(base), -MAX_DISPLACEMENT, MAX_DISPLACEMENT), drift]) * scale
     box = [(-MAX_DISPLACEMENT * w, MAX_DISPLACEMENT * w) for w in scale[:controls.size]] + [(None, None)] * nd
-    sol = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=box, callback=callback,
-                   options={"maxiter": max_iterations, "ftol": FTOL, "gtol": GTOL})
+    try:
+        sol = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=box, callback=callback,
+                       options={"maxiter": max_iterations, "ftol": FTOL, "gtol": GTOL})
+    finally:
+        model.load_stepping = True
     m, d = split(sol.x)
     data, reg, _ = model.terms(m, beads, d)
     return {"m": m, "drift": d, "data": data, "regularisation": reg, "misfit_history": history,

@@ -146,6 +146,9 @@ class BeadModel:
         self._u = None
         self._w = None  # the sensitivities at _p
         self._forms = {}
+        #: whether a forward solve whose Newton fails from the last converged
+        #: state steps the load there (else it fails at once: a line search's trial point)
+        self.load_stepping = True
 
     def restrict(self, keep):
         """Only the beads ``keep`` (a boolean array) from now on."""
@@ -217,6 +220,10 @@ class BeadModel:
             if res.converged:
                 return self._accept(p)
             u.x.array[:] = self._u
+            if not self.load_stepping:
+                self._apply(self._p)
+                raise ForwardFailure(f"Newton from the last converged state failed at {self._describe(p)} "
+                                     "(no load stepping for a trial point)")
             start = self._p
         else:
             u.x.array[:] = 0.0
