@@ -105,9 +105,12 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
     error = surface_error(res)
     print("surface error", error, "drift", res["drift"], "cost", res["cost"], res["cost_in_forward_solves"])
     assert "discrepancy principle" in res["alpha"]["criterion"]
-    assert abs(res["chi2"] / u.size - 1) < 0.02
-    assert error < 0.1
-    assert np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max() < 3e-3
+    assert abs(res["chi2"] / u.size - 1) < 0.02  # measured 0.0054 after 3 weights; the search stops within 0.02
+    assert error < 0.067  # measured 0.022 (the issue asks 0.10), tolerance 0.067
+    drift_error = np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max()
+    assert drift_error < 9e-4  # measured 3.0e-4 (of |t| ≤ 0.03 R), tolerance 9e-4
+    # measured 681 Jacobian assemblies, 1179 linear solves: 27 and 41 forward solves from rest, for 3 weights
+    assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 80
     for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
         assert (tmp_path / "out" / f).exists(), f
 
@@ -126,7 +129,7 @@ def test_l_curve_without_uncertainties(data, tmp_path):
     print("surface error", error)
     alphas = sorted(e["alpha"] for e in path)
     assert res["alpha"]["criterion"].startswith("L-curve") and alphas[0] < res["alpha"]["value"] < alphas[-1]
-    assert error < 0.1
+    assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd), tolerance 0.08
 
 
 def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
@@ -160,8 +163,9 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
     print("resume", np.abs(a - b).max() / np.abs(a).max(), whole["chi2"], resumed["chi2"],
           resumed["misfit_history"][:3])
     assert resumed["misfit_history"][0]["iteration"] == 1 and len(resumed["misfit_history"]) > 10
-    assert np.abs(a - b).max() < 1e-3 * np.abs(a).max()
-    assert abs(whole["chi2"] - resumed["chi2"]) < 1e-4 * whole["chi2"]
+    # L-BFGS restarts from the checkpoint's m without its memory: the same minimum to the optimiser's tolerance
+    assert np.abs(a - b).max() < 3e-5 * np.abs(a).max()  # measured 8.6e-6, 9.4e-6 (two runs), tolerance 3e-5
+    assert abs(whole["chi2"] - resumed["chi2"]) < 5e-6 * whole["chi2"]  # measured 1.8e-6, 4.1e-7, tolerance 5e-6
 
 
 @pytest.fixture
@@ -250,9 +254,10 @@ def test_two_ranks_equal_one(data):
         model.destroy()
     (m1, d1, j1), (m2, d2, j2) = out
     print("mpi", np.abs(m1 - m2).max(), np.abs(d1 - d2).max(), abs(j1 - j2) / j1)
-    # measured (2 ranks) 4.7e-12 of the largest m, 6.3e-15 (drift), 7.4e-12 (χ²); tolerances 2e-11, 2e-14, 3e-11
+    # measured (2 ranks, two runs) 4.7e-12, 8.2e-13 of the largest m; 6.3e-15, 5.8e-15 (drift); 7.4e-12, 1.4e-11
+    # (χ²); tolerances 2e-11, 2e-14, 5e-11
     assert np.abs(m1 - m2).max() < 2e-11 * np.abs(m1).max()
-    assert np.abs(d1 - d2).max() < 2e-14 and abs(j1 - j2) < 3e-11 * j1
+    assert np.abs(d1 - d2).max() < 2e-14 and abs(j1 - j2) < 5e-11 * j1
 
 
 def test_tractions_reach_the_outputs_in_the_users_units(data, tmp_path, monkeypatch):
