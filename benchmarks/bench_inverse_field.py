@@ -3,10 +3,11 @@ iterations, forward solves, Jacobian assemblies and linear solves (beside
 one forward solve from rest at the estimate, the same load stepping), wall
 time, peak memory.
 
-    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --beads 300            # small
-    stack/run mpirun -n 2 python3 benchmarks/bench_inverse_field.py --h 0.19 --beads 2000   # ≈ 50 000 DOFs
-    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --alpha 1e-3           # one fixed weight
+    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --beads 300 --alpha 100 --max-iterations 5  # small
+    stack/run mpirun -n 2 python3 benchmarks/bench_inverse_field.py --h 0.1 --h-max 0.5 --beads 2000  # ≈ 50 000 DOFs
+    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --alpha 1e-3      # one fixed weight
 
+(inversion meshes: h 0.4 → 3 711 DOFs; h 0.1 with h_max 0.6 → 32 994, with 0.45 → 62 250.)
 The 3D octant (OctantCell, L = 6 R) of a prolate spheroid (α = 0.4),
 fibrous gel (χ = 10, λc = 1.04, m = 5); the truth is the affine contraction
 ε_a = 0.15, ε_b = 0.35 with a stage drift, the start the case's
@@ -14,7 +15,7 @@ fibrous gel (χ = 10, λc = 1.04, m = 5); the truth is the affine contraction
 shell 1.6 R < ρ < 4 R (mapped into the octant), Gaussian noise of
 ``--noise`` times the largest displacement, σ given (so α by the
 discrepancy principle unless ``--alpha``).  The data come from the forward
-solver on a finer mesh (h × ``--data-refinement``, growth 0.3).  The
+solver on a finer mesh (h and h_max × ``--data-refinement``, growth 0.3).  The
 inversion runs through :func:`fibrousx.inverse.field_inversion.invert_field`
 (the command's own path, checkpoints included) into a temporary folder.
 Times are wall seconds on rank 0; peak memory is ru_maxrss summed over ranks.
@@ -40,8 +41,8 @@ MATERIAL = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 10.0, "lambda_c
 TRUTH = np.array([0.15, 0.35, 0.02, -0.01, 0.03])
 
 
-def case(h, growth):
-    return Case.from_dict({"geometry": {"type": "OctantCell", "L": 6.0, "h_max": 1.5, "R": 1.0, "alpha": 0.4,
+def case(h, growth, h_max=1.5):
+    return Case.from_dict({"geometry": {"type": "OctantCell", "L": 6.0, "h_max": h_max, "R": 1.0, "alpha": 0.4,
                                         "h_cell": h, "growth": growth},
                            "material": MATERIAL, "loading": {"volume_contraction": 0.3, "beta": 0.8}},
                           name="octant")
@@ -50,6 +51,7 @@ def case(h, growth):
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--h", type=float, default=0.4, help="h_cell of the inversion's mesh (default 0.4)")
+    p.add_argument("--h-max", type=float, default=1.5, help="the largest element, far from the cell (default 1.5)")
     p.add_argument("--data-refinement", type=float, default=0.6, help="the data mesh's h_cell over --h")
     p.add_argument("--beads", type=int, default=300)
     p.add_argument("--noise", type=float, default=0.01)
@@ -63,7 +65,7 @@ def main():
     d /= np.linalg.norm(d, axis=1)[:, None]
     x = d * rng.uniform(1.6, 4.0, args.beads)[:, None]
     tic = time.perf_counter()
-    fine = BeadModel(case(args.h * args.data_refinement, 0.3), x, comm=comm)
+    fine = BeadModel(case(args.h * args.data_refinement, 0.3, args.h_max * args.data_refinement), x, comm=comm)
     exact = fine.displacements(TRUTH)
     say(f"data: {fine.problem.dofs()} DOFs (finer mesh), {time.perf_counter() - tic:.1f} s", flush=True)
     fine.destroy()
@@ -77,7 +79,7 @@ def main():
             ",".join(f"{v:.12g}" for v in r) for r in rows) + "\n")
     comm.barrier()
     tic = time.perf_counter()
-    res = invert_field(case(args.h, 0.5), folder / "beads.csv", folder / "out", alpha=args.alpha,
+    res = invert_field(case(args.h, 0.5, args.h_max), folder / "beads.csv", folder / "out", alpha=args.alpha,
                        max_iterations=args.max_iterations, comm=comm)
     seconds = time.perf_counter() - tic
     memory = comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024
@@ -96,7 +98,8 @@ def main():
         c = e["counts"]
         say(f"{e['alpha']:10.4g} {e['chi2'] / n:8.4f} {e['iterations']:6d} {e['evaluations']:6d} "
             f"{c['forward_solves']:5d} {c['jacobian_assemblies']:6d} {c['linear_solves']:6d} "
-            f"{c['jacobian_assemblies'] / ref['jacobian_assemblies']:9.1f} {c['linear_solves'] / ref['linear_solves']:8.1f} "
+            f"{c['jacobian_assemblies'] / ref['jacobian_assemblies']:9.1f} "
+            f"{c['linear_solves'] / ref['linear_solves']:8.1f} "
             f"{e['seconds']:7.1f}")
     say(f"chosen α = {res['alpha']['value']:.4g} ({res['alpha']['criterion']}); drift "
         + ", ".join(f"{k} = {v:.4g}" for k, v in res["drift"].items()) + f" (truth {TRUTH[2:].tolist()})")

@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from test_inverse import MATERIAL, TRUTH, case, shell  # the parametric tests' gel, truth (ε_a, ε_b, drift), case, beads
+# the parametric tests' gel, truth (ε_a, ε_b, drift), case and beads
+from test_inverse import MATERIAL, TRUTH, case, shell
 
 TOML = ('schema = 2\nname = "spheroid"\n[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nalpha = 0.4\nL = 8.0\n'
         'h_cell = 0.15\ngrowth = 0.5\nh_max = 1.5\n[material]\n'
@@ -193,7 +194,7 @@ def test_solution_file_holds_the_fitted_field(data, shared):
                  "--out", str(tmp_path / "s.csv")]) == 0
     sampled = np.loadtxt(tmp_path / "s.csv", delimiter=",", skiprows=1)[:, 3:]
     fitted = np.array(res["beads"]["fitted"]) - np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")])
-    assert np.abs(sampled - fitted).max() < 5e-10 * np.abs(fitted).max()  # measured 1.4e-10 (10 digits), tolerance 5e-10
+    assert np.abs(sampled - fitted).max() < 5e-10 * np.abs(fitted).max()  # measured 1.4e-10 (10 digits), tol. 5e-10
 
 
 def test_tractions_in_the_results(data, tmp_path):

@@ -216,7 +216,7 @@ def _continue(model, scaled, used, alpha, max_iterations, resume, key, where, re
         unit = model.regularisation(model.G["epsilon_a"] + model.G["epsilon_b"])
         alpha0 = first_weight(model.terms(m_start, scaled)[0], unit) if alpha is None else alpha
     log.info("[%s] field control: %d beads, %d control DOFs, %s", name, len(scaled), controls.size,
-             "α given" if alpha is not None else "α by the discrepancy principle (τ = %g)" % TAU
+             "α given" if alpha is not None else f"α by the discrepancy principle (τ = {TAU:g})"
              if target is not None else "α by the L-curve")
 
     def save(now, m, drift):
@@ -237,7 +237,7 @@ def _continue(model, scaled, used, alpha, max_iterations, resume, key, where, re
         current = None
         model.alpha = a
 
-        def on_iteration(k, m, d, J, data, reg):
+        def on_iteration(k, m, d, J, data, reg, a=a, done=done):
             history.append({"alpha": a, "iteration": done + k, "J": float(J), "chi2": 2 * data,
                             "regularisation": 2 * reg})
             save({"alpha": a, "iteration": done + k}, controls.gather(m), d)
