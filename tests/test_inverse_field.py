@@ -306,3 +306,21 @@ def test_tractions_reach_the_outputs_in_the_users_units(data, tmp_path, monkeypa
     assert len(checked) > 10 and np.allclose(*zip(*checked), rtol=1e-12, atol=1e-14)
     assert np.allclose(t["net_force"], forces.sum(axis=0)) and t["contractility"] == pytest.approx(np.abs(forces).sum())
     assert (tmp_path / "out" / "displacement.bp").is_dir()
+
+
+def test_a_failing_forward_solve_names_the_state(tmp_path, capsys):
+    """A case whose Newton cannot converge (one iteration allowed, load steps
+    no smaller than 0.2): exit 1, the surface displacement it failed at,
+    results.json with "status": "failed"."""
+    from fibrousx.cli import main
+
+    (tmp_path / "case.toml").write_text(
+        'schema = 2\n[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nL = 8.0\nh_cell = 0.3\ngrowth = 0.8\n'
+        '[material]\ntype = "NeoHookean"\nE_b = 1.0\nnu = 0.3\n[loading]\nstrain = 0.2\n[solver]\n'
+        'min_increment = 0.2\n[solver.petsc]\nsnes_max_it = 1\n')
+    x = shell(40)
+    code = main(["invert", str(tmp_path / "case.toml"), "--beads", bead_file(tmp_path / "b.csv", x, 0 * x),
+                 "--control", "field", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1 and "the forward solve failed at a cell-surface displacement of largest component 0.2" in err, err
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["status"] == "failed"

@@ -144,9 +144,13 @@ class FieldModel(BeadModel):
         return u + rigid_motion(self.x / self.R, drift[:3], drift[3:] if len(drift) > 3 else None)
 
     def regularisation(self, m):
-        """½ ∫_Γ |∇_Γ m|² dΓ (units of R², α's multiplicand)."""
-        self.reach({"m": m})
-        return self.problem.mesh.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self._regulariser))
+        """½ ∫_Γ |∇_Γ m|² dΓ (units of R², α's multiplicand; no forward solve)."""
+        saved = self.g.x.array.copy()
+        self.g.x.array[:] = m
+        try:
+            return self.problem.mesh.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self._regulariser))
+        finally:
+            self.g.x.array[:] = saved
 
     def terms(self, m, beads, drift=None):
         """(½ χ², ½ ∫_Γ |∇_Γ m|², r/σ² (n, 3)) at (m, drift): χ² = Σ |r/σ|²
