@@ -110,8 +110,8 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
     assert error < 0.067  # measured 0.022 (the issue asks 0.10), tolerance 0.067
     drift_error = np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max()
     assert drift_error < 9e-4  # measured 3.0e-4 (of |t| ≤ 0.03 R), tolerance 9e-4
-    # measured 681 Jacobian assemblies, 1179 linear solves: 27 and 41 forward solves from rest, for 3 weights
-    assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 80
+    # measured 620 Jacobian assemblies, 1118 linear solves: 25 and 39 forward solves from rest, for 3 weights
+    assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 75  # tolerance 75
     for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
         assert (tmp_path / "out" / f).exists(), f
 
