@@ -109,6 +109,26 @@ def agree(comm, action, root_only=False):
     return comm.bcast(result, root=0) if root_only else result
 
 
+def read_on_every_rank(what, read, digest):
+    """``read()`` on every rank: an input error on one rank is raised on every
+    rank (one sentence, no rank left waiting in a collective), and ``what``
+    read differently on two ranks (``digest`` of the value) is refused."""
+    comm = MPI.COMM_WORLD
+    value = agree(comm, read)
+    digests = comm.allgather(digest(value))
+    other = next((rank for rank, d in enumerate(digests) if d != digests[0]), None)
+    if other is not None:
+        raise UserError(f"{what} reads differently on ranks 0 and {other}: give every rank the same file")
+    return value
+
+
+def load_case(path):
+    """The case file ``path`` read on every rank (:func:`read_on_every_rank`)."""
+    from fibrousx.case import Case
+
+    return read_on_every_rank(path, lambda: Case.load(path), lambda case: case.hash())
+
+
 def case_folder(root, name) -> Path:
     """``root/name``, the folder of the case ``name`` inside ``root``; refused
     unless ``name`` is a single folder name (nothing is written outside

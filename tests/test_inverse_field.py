@@ -1,0 +1,283 @@
+"""The field control of the inverse problem end to end (``fibrousx invert
+--control field``): the cell-surface displacement, the stage drift, the
+regularisation weight, checkpoint and resume, the outputs.
+
+A prolate spheroid (α = 0.4) in the axisymmetric model, fibrous gel,
+ε_a = 0.1, ε_b = 0.3 (volume contraction 0.51); beads at random 3D
+positions in the shell 1.6 R < ρ < 4 R.  Synthetic data from the forward
+solver on a finer and different mesh (h_cell 0.06, growth 0.3) than the
+inversion's (h_cell 0.15, growth 0.5): no inverse crime.  The case's
+loading (volume contraction 0.3, β = 0.8) is the (wrong) start.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+# the parametric tests' gel, truth (ε_a, ε_b, drift), case and beads
+from test_inverse import MATERIAL, TRUTH, case, shell
+
+TOML = ('schema = 2\nname = "spheroid"\n[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nalpha = 0.4\nL = 8.0\n'
+        'h_cell = 0.15\ngrowth = 0.5\nh_max = 1.5\n[material]\n'
+        + "".join(f"{k} = {v!r}\n" for k, v in MATERIAL.items()).replace("'", '"')
+        + "[loading]\nvolume_contraction = 0.3\nbeta = 0.8\n")
+
+
+@pytest.fixture(scope="module")
+def data():
+    """200 bead positions and their displacements at TRUTH (drift included) from the fine mesh."""
+    from fibrousx.inverse.model import BeadModel
+
+    x = shell(200)
+    fine = BeadModel(case(0.06, 0.3), x, comm=MPI.COMM_SELF)
+    u = fine.displacements(TRUTH)
+    fine.destroy()
+    return x, u
+
+
+def bead_file(path, x, u, sigma=None):
+    rows = np.hstack([x, u] + ([np.full((len(x), 1), sigma)] if sigma is not None else []))
+    header = "x,y,z,ux,uy,uz" + (",sigma" if sigma is not None else "")
+    path.write_text("# units: R\n" + header + "\n" + "\n".join(",".join(f"{v:.12g}" for v in r) for r in rows) + "\n")
+    return str(path)
+
+
+def surface_error(res):
+    """Relative L²(Γ) error of the recovered surface displacement against
+    the true affine interface data (ε_a, ε_b of TRUTH) on the inversion's mesh."""
+    import dolfinx.fem
+    import ufl
+
+    from fibrousx.inverse.field import Controls, FieldModel
+    from fibrousx.loading import Contraction
+
+    model = FieldModel(case(), shell(5), comm=MPI.COMM_SELF)
+    controls = Controls(model)
+    key = {tuple(np.round(c, 9)): i for i, c in enumerate(controls.coordinates())}
+    stored = res["surface_displacement"]
+    m = np.zeros_like(model.g.x.array)
+    order = [key[tuple(np.round([*c, k], 9))] for c, k in zip(stored["coordinates"], stored["component"])]
+    values = np.zeros(controls.size)
+    values[order] = stored["value"]
+    m = controls.scatter(values, m)
+    exact = np.where(model.control, model.affine(Contraction(*TRUTH[:2])), 0.0)
+    F = dolfinx.fem.Function(model.problem.V)
+
+    def norm(a):
+        F.x.array[:] = a
+        return np.sqrt(dolfinx.fem.assemble_scalar(dolfinx.fem.form(ufl.action(ufl.action(model._mass_form, F), F))))
+
+    out = norm(np.where(model.control, m, 0.0) - exact) / norm(exact)
+    model.destroy()
+    return out
+
+
+def invert(tmp_path, x, u, *flags, sigma=None, out="out"):
+    """``fibrousx invert --control field`` on the beads (x, u[, σ]) in
+    ``tmp_path`` (the same folder on every rank); (exit code, results)."""
+    from fibrousx.cli import main
+
+    comm = MPI.COMM_WORLD
+    if comm.rank == 0:
+        (tmp_path / "case.toml").write_text(TOML)
+        bead_file(tmp_path / "beads.csv", x, u, sigma)
+    comm.barrier()
+    code = main(["invert", str(tmp_path / "case.toml"), "--beads", str(tmp_path / "beads.csv"),
+                 "--control", "field", "--out", str(tmp_path / out), *flags])
+    return code, (json.loads((tmp_path / out / "results.json").read_text()) if code in (0, 1) else None)
+
+
+def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
+    """1 % noise with σ given: the chosen α gives χ² ≈ N (τ = 1); the
+    surface displacement within 10 % (relative L²(Γ), the issue's bound), the
+    drift recovered; the folder holds the fields, the plots, a solution
+    file that `fibrousx sample` reads (its values on Γ are the recovered m)."""
+    x, u = data
+    sigma = 0.01 * np.abs(u).max()
+    noisy = u + sigma * np.random.default_rng(2).standard_normal(u.shape)
+    code, res = invert(tmp_path, x, noisy, sigma=sigma)
+    assert code == 0, res
+    path = res["alpha"]["path"]
+    print("path", [(e["alpha"], e["chi2"], e["regularisation"], e["iterations"]) for e in path])
+    print("chosen", res["alpha"]["value"], res["alpha"]["criterion"], "chi2/N", res["chi2"] / u.size)
+    error = surface_error(res)
+    print("surface error", error, "drift", res["drift"], "cost", res["cost"], res["cost_in_forward_solves"])
+    assert "discrepancy principle" in res["alpha"]["criterion"]
+    assert abs(res["chi2"] / u.size - 1) < 0.02  # measured 0.0054 after 3 weights; the search stops within 0.02
+    assert error < 0.067  # measured 0.022 (the issue asks 0.10), tolerance 0.067
+    drift_error = np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max()
+    assert drift_error < 9e-4  # measured 3.0e-4 (of |t| ≤ 0.03 R), tolerance 9e-4
+    # measured 620 Jacobian assemblies, 1118 linear solves: 25 and 39 forward solves from rest, for 3 weights
+    assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 75  # tolerance 75
+    for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
+        assert (tmp_path / "out" / f).exists(), f
+
+
+def test_l_curve_without_uncertainties(data, tmp_path):
+    """No σ: α at the L-curve's corner, from a continuation that ends on
+    χ²'s plateau; the surface displacement within 10 % at 1 % noise."""
+    x, u = data
+    noisy = u + 0.01 * np.abs(u).max() * np.random.default_rng(3).standard_normal(u.shape)
+    code, res = invert(tmp_path, x, noisy)
+    assert code == 0, res
+    path = res["alpha"]["path"]
+    print("path", [(e["alpha"], e["chi2"], e["regularisation"], e["iterations"]) for e in path])
+    print("chosen", res["alpha"]["value"], res["alpha"]["criterion"])
+    error = surface_error(res)
+    print("surface error", error)
+    alphas = sorted(e["alpha"] for e in path)
+    assert res["alpha"]["criterion"].startswith("L-curve") and alphas[0] < res["alpha"]["value"] < alphas[-1]
+    assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd), tolerance 0.08
+
+
+def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
+    """An inversion interrupted at its 12th gradient leaves a checkpoint and
+    no results folder; --resume ends where an uninterrupted run ends."""
+    from fibrousx.inverse import checkpoint
+    from fibrousx.inverse.field import FieldModel
+
+    x, u = data
+    sigma = 0.01 * np.abs(u).max()
+    noisy = u + sigma * np.random.default_rng(4).standard_normal(u.shape)
+    flags = ["--alpha", "700"]
+    code, whole = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="whole")
+    assert code == 0
+    original, calls = FieldModel.gradient, [0]
+
+    def interrupted(self, *args):
+        calls[0] += 1
+        if calls[0] == 12:
+            raise KeyboardInterrupt
+        return original(self, *args)
+
+    monkeypatch.setattr(FieldModel, "gradient", interrupted)
+    code, _ = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="part")
+    assert code == 130 and not (tmp_path / "part").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".part")] == [".part.checkpoint.npz"]
+    monkeypatch.setattr(FieldModel, "gradient", original)
+    code, resumed = invert(tmp_path, x, noisy, *flags, "--resume", sigma=sigma, out="part")
+    assert code == 0 and not checkpoint.path_for(tmp_path / "part").exists()
+    a, b = np.array(whole["surface_displacement"]["value"]), np.array(resumed["surface_displacement"]["value"])
+    print("resume", np.abs(a - b).max() / np.abs(a).max(), whole["chi2"], resumed["chi2"],
+          resumed["misfit_history"][:3])
+    assert resumed["misfit_history"][0]["iteration"] == 1 and len(resumed["misfit_history"]) > 10
+    # L-BFGS restarts from the checkpoint's m without its memory: the same minimum to the optimiser's tolerance
+    assert np.abs(a - b).max() < 3e-5 * np.abs(a).max()  # measured 8.6e-6, 9.4e-6 (two runs), tolerance 3e-5
+    assert abs(whole["chi2"] - resumed["chi2"]) < 5e-6 * whole["chi2"]  # measured 1.8e-6, 4.1e-7, tolerance 5e-6
+
+
+@pytest.fixture
+def shared(tmp_path_factory):
+    """A fresh folder, the same on every rank."""
+    comm = MPI.COMM_WORLD
+    return Path(comm.bcast(str(tmp_path_factory.mktemp("field")) if comm.rank == 0 else None, root=0))
+
+
+@pytest.mark.mpi
+def test_solution_file_holds_the_fitted_field(data, shared):
+    """`fibrousx sample` on the field inversion's folder at the beads gives
+    the fitted displacements less the drift (on any rank count: the whole
+    command, checkpoint and outputs, under mpirun)."""
+    from fibrousx.cli import main
+
+    x, u = data
+    tmp_path = shared
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "5")
+    assert code == 0
+    if MPI.COMM_WORLD.rank == 0:
+        (tmp_path / "p.csv").write_text("x,y,z\n" + "\n".join(",".join(f"{v:.17g}" for v in p) for p in x) + "\n")
+    MPI.COMM_WORLD.barrier()
+    assert main(["sample", str(tmp_path / "out"), "--points", str(tmp_path / "p.csv"),
+                 "--out", str(tmp_path / "s.csv")]) == 0
+    sampled = np.loadtxt(tmp_path / "s.csv", delimiter=",", skiprows=1)[:, 3:]
+    fitted = np.array(res["beads"]["fitted"]) - np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")])
+    assert np.abs(sampled - fitted).max() < 5e-10 * np.abs(fitted).max()  # measured 1.4e-10 (10 digits), tol. 5e-10
+
+
+def test_tractions_in_the_results(data, tmp_path):
+    """The surface forces of the fitted state (:mod:`fibrousx.tractions`)
+    in results.json: they balance (zero net force), the contractility is
+    positive for a contracting cell and is that of the listed forces, and the
+    traction field is written."""
+    from fibrousx import tractions
+
+    x, u = data
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "20")
+    assert code == 0
+    t = res["tractions"]
+    forces = np.array(t["forces"])
+    print("tractions", t["net_force"], t["contractility"], t["force_dipole"])
+    assert t["contractility"] > 0
+    assert t["contractility"] == pytest.approx(tractions.contractility(np.array(t["points"]), forces), rel=1e-12)
+    assert np.abs(t["net_force"]).max() < 1e-6 * np.abs(forces).sum()
+    assert (tmp_path / "out" / "tractions.bp").is_dir()
+
+
+@pytest.mark.parametrize("flags, beads, message", [
+    (["--control", "field", "--alpha", "-1"], 40, "--alpha -1: the regularisation weight must be a finite number ≥ 0"),
+    (["--control", "field", "--alpha", "nan"], 40, "--alpha nan: the regularisation weight"),
+    (["--control", "field"], 10, "10 beads for the field control, which needs at least 30"),
+    (["--alpha", "1"], 40, "--alpha belongs to the field control: add --control field"),
+    (["--resume"], 40, "--resume belongs to the field control"),
+    (["--control", "field", "--free-material", "lambda_c"], 40, "the field control fits the cell-surface"),
+    (["--control", "field", "--resume"], 40, "--resume: no checkpoint"),
+    (["--control", "field", "--max-iterations", "0"], 40, "--max-iterations 0: give at least 1"),
+])
+def test_bad_input_is_one_sentence_before_any_solve(tmp_path, capsys, flags, beads, message):
+    from fibrousx.cli import main
+
+    (tmp_path / "case.toml").write_text(TOML)
+    x = shell(beads)
+    code = main(["invert", str(tmp_path / "case.toml"), "--beads", bead_file(tmp_path / "b.csv", x, 0 * x),
+                 "--out", str(tmp_path / "out"), *flags])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.csv", "case.toml"]  # nothing written
+
+
+@pytest.mark.mpi
+def test_two_ranks_equal_one(data):
+    """The field fit (α fixed, 15 iterations) on all ranks equals the serial
+    fit on each rank's own copy of the mesh: the optimiser sees one global
+    vector."""
+    from fibrousx.inverse.beads import Beads
+    from fibrousx.inverse.field import Controls, FieldModel, fit_field
+
+    x, u = data
+    b = Beads(x, u, None, np.arange(len(x)), "R")
+    out = []
+    for comm in (MPI.COMM_SELF, MPI.COMM_WORLD):
+        model = FieldModel(case(), x, alpha=1e-3, comm=comm)
+        controls = Controls(model)
+        res = fit_field(model, b, max_iterations=15, controls=controls)
+        c = controls.coordinates()
+        order = np.lexsort(c.T[::-1])
+        out.append((controls.gather(res["m"])[order], res["drift"], res["data"]))
+        model.destroy()
+    (m1, d1, j1), (m2, d2, j2) = out
+    print("mpi", np.abs(m1 - m2).max(), np.abs(d1 - d2).max(), abs(j1 - j2) / j1)
+    # measured (2 ranks, two runs) 4.7e-12, 8.2e-13 of the largest m; 6.3e-15, 5.8e-15 (drift); 7.4e-12, 1.4e-11
+    # (χ²); tolerances 2e-11, 2e-14, 5e-11
+    assert np.abs(m1 - m2).max() < 2e-11 * np.abs(m1).max()
+    assert np.abs(d1 - d2).max() < 2e-14 and abs(j1 - j2) < 5e-11 * j1
+
+
+def test_a_failing_forward_solve_names_the_state(tmp_path, capsys):
+    """A case whose Newton cannot converge (one iteration allowed, load steps
+    no smaller than 0.2): exit 1, the surface displacement it failed at,
+    results.json with "status": "failed"."""
+    from fibrousx.cli import main
+
+    (tmp_path / "case.toml").write_text(
+        'schema = 2\n[geometry]\ntype = "AxisymmetricCell"\nR = 1.0\nL = 8.0\nh_cell = 0.3\ngrowth = 0.8\n'
+        '[material]\ntype = "NeoHookean"\nE_b = 1.0\nnu = 0.3\n[loading]\nstrain = 0.2\n[solver]\n'
+        'min_increment = 0.2\n[solver.petsc]\nsnes_max_it = 1\n')
+    x = shell(40)
+    code = main(["invert", str(tmp_path / "case.toml"), "--beads", bead_file(tmp_path / "b.csv", x, 0 * x),
+                 "--control", "field", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1 and "the forward solve failed at a cell-surface displacement of largest component 0.2" in err, err
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["status"] == "failed"
