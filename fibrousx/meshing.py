@@ -1,8 +1,13 @@
 """gmsh → DOLFINx meshes, cached by their parameters.
 
 The mesh of a :mod:`fibrousx.geometry` object is generated once on rank 0
-into ``CACHE/<Type>-<hash>.msh`` and read back, partitioned, on the
-communicator.  The hash covers every parameter, the gmsh version and the
+into ``CACHE/<Type>-<hash>.msh``, converted once (rank 0, gmsh alone) into
+XDMF/HDF5 beside it (:func:`convert`: ``<Type>-<hash>.xdmf`` and ``.h5``),
+and read from that on the communicator, every rank reading its own share of
+cells and nodes (:func:`read`), so that no rank holds the whole mesh.  The
+file keeps gmsh's node and element order, so ``input_global_indices``,
+``original_cell_index`` and the tags are those of the ``.msh``
+(:mod:`fibrousx.input_order`, :mod:`fibrousx.solutions`).  The hash covers every parameter, the gmsh version and the
 source of the builder (the geometry's classes and :func:`generate`), so a
 changed builder never reuses a stale mesh.  ``CACHE`` is
 ``$FIBROUSX_MESH_CACHE``, else ``$XDG_CACHE_HOME/fibrousx/meshes`` (default
@@ -10,7 +15,8 @@ changed builder never reuses a stale mesh.  ``CACHE`` is
 
 Folders in ``PINNED`` hold fixed meshes (the tests' committed ``meshes/``),
 found by the parameters alone, ``<Type>-<parameter hash>.msh``, before the
-cache: their numbers do not move with the gmsh version.
+cache: their numbers do not move with the gmsh version.  Their conversions go
+to the cache, named by the hash of the ``.msh`` file's content.
 """
 
 from __future__ import annotations
@@ -19,10 +25,12 @@ import hashlib
 import inspect
 import json
 import os
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
 from mpi4py import MPI
 
 if TYPE_CHECKING:  # at run time meshing needs neither (gmsh alone writes meshes)
@@ -131,20 +139,178 @@ def generate(geometry, path: Path):
         tmp.unlink(missing_ok=True)
 
 
-def mesh(geometry, comm=MPI.COMM_WORLD) -> Mesh:
-    """The (cached) mesh of ``geometry`` on ``comm``."""
+#: XDMF topology names of DOLFINx's cells by (cell, nodes per cell)
+_XDMF_TYPES = {("interval", 2): "PolyLine", ("interval", 3): "Edge_3", ("triangle", 3): "Triangle",
+               ("triangle", 6): "Triangle_6", ("tetrahedron", 4): "Tetrahedron",
+               ("tetrahedron", 10): "Tetrahedron_10"}
+#: gmsh element type → (DOLFINx cell, nodes per cell, dimension)
+_GMSH_TYPES = {1: ("interval", 2, 1), 8: ("interval", 3, 1), 2: ("triangle", 3, 2), 9: ("triangle", 6, 2),
+               4: ("tetrahedron", 4, 3), 11: ("tetrahedron", 10, 3)}
+
+
+def _marked_elements(model):
+    """{gmsh element type: (nodes (n, k) from 0, physical tags (n,))} of the
+    elements in physical groups, in the order DOLFINx's gmsh reader takes
+    them (groups by (dimension, tag), then their entities)."""
+    parts: dict[int, list] = {}
+    for dim, tag in model.getPhysicalGroups():
+        for entity in model.getEntitiesForPhysicalGroup(dim, tag):
+            types, elements, nodes = model.mesh.getElements(dim, tag=entity)
+            for kind, ids, conn in zip(types, elements, nodes):
+                k = _GMSH_TYPES[int(kind)][1]
+                parts.setdefault(int(kind), []).append((conn.reshape(-1, k).astype(np.int64) - 1,
+                                                        np.full(len(ids), tag, dtype=np.int32)))
+    return {kind: (np.concatenate([c for c, _ in p]), np.concatenate([t for _, t in p])) for kind, p in parts.items()}
+
+
+def _vtk_order(cells, cell, k):
+    """gmsh's node order within each cell → XDMF's (VTK's)."""
+    from dolfinx import cpp
+
+    kind = cpp.mesh.to_type(cell)
+    dolfinx_order = cells[:, cpp.io.perm_gmsh(kind, k)]
+    out = np.empty_like(dolfinx_order)
+    out[:, cpp.io.perm_vtk(kind, k)] = dolfinx_order
+    return out
+
+
+def convert(msh: Path, xdmf: Path, gdim: int):
+    """Write the gmsh mesh ``msh`` as XDMF (``xdmf``) with its HDF5 data
+    (``xdmf`` with suffix ``.h5``): the nodes in gmsh's order, the cells
+    and the tagged facets in the order of DOLFINx's gmsh reader, their
+    physical tags, and the physical names in an Information element.  One
+    process, gmsh alone (PETSc's HDF5 viewer writes the arrays); both files
+    appear atomically."""
+    import gmsh
+    from petsc4py import PETSc
+
+    gmsh.initialize(["-noenv"], readConfigFiles=False, interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.open(str(msh))
+        tags, x, _ = gmsh.model.mesh.getNodes()
+        x = x.reshape(-1, 3)[np.argsort(tags), :gdim]
+        groups = {gmsh.model.getPhysicalName(d, t): (d, t) for d, t in gmsh.model.getPhysicalGroups()}
+        elements = _marked_elements(gmsh.model)
+    finally:
+        gmsh.finalize()
+    by_dim = {_GMSH_TYPES[kind][2]: kind for kind in elements}
+    tdim = max(by_dim)
+    pid = os.getpid()
+    h5, tmp_h5, tmp_xdmf = xdmf.with_suffix(".h5"), xdmf.with_suffix(f".{pid}.h5"), xdmf.with_suffix(f".{pid}.xdmf")
+    viewer = PETSc.Viewer().createHDF5(str(tmp_h5), "w", comm=MPI.COMM_SELF)
+    grids = []
+
+    def dataset(name, array):
+        array = np.ascontiguousarray(array)
+        if array.dtype.kind == "f":
+            obj = PETSc.Vec().createWithArray(array.ravel(), bsize=array.shape[1], comm=MPI.COMM_SELF)
+        else:
+            obj = PETSc.IS().createGeneral(array.ravel().astype(PETSc.IntType), comm=MPI.COMM_SELF)
+            if array.ndim == 2:
+                obj.setBlockSize(array.shape[1])
+        obj.setName(name)
+        obj.view(viewer)
+        obj.destroy()
+        kind = 'NumberType="Float" Precision="8"' if array.dtype.kind == "f" else 'NumberType="Int"'
+        return (f'<DataItem Dimensions="{" ".join(map(str, array.shape))}" {kind} Format="HDF">'
+                f"{h5.name}:/{name}</DataItem>")
+
+    geometry = dataset("geometry", x)
+    geometry_type = "XY" if gdim == 2 else "XYZ"
+    for name, dim in (("mesh", tdim), ("cell_tags", tdim), ("facet_tags", tdim - 1)):
+        kind = by_dim.get(dim)
+        if kind is None:
+            continue
+        cell, k, _ = _GMSH_TYPES[kind]
+        cells, values = elements[kind]
+        topology = dataset(f"{name}_topology", _vtk_order(cells, cell, k))
+        if name == "mesh":
+            grids.append(f'<Grid Name="mesh" GridType="Uniform"><Topology TopologyType="{_XDMF_TYPES[cell, k]}" '
+                         f'NumberOfElements="{len(cells)}" NodesPerElement="{k}">{topology}</Topology>'
+                         f'<Geometry GeometryType="{geometry_type}">{geometry}</Geometry></Grid>')
+        else:
+            grids.append(f'<Grid Name="{name}" GridType="Uniform"><xi:include xpointer="xpointer(/Xdmf/Domain/'
+                         f'Grid[@Name=\'mesh\']/Geometry)"/><Topology TopologyType="{_XDMF_TYPES[cell, k]}" '
+                         f'NumberOfElements="{len(cells)}" NodesPerElement="{k}">{topology}</Topology>'
+                         f'<Attribute Name="{name}" AttributeType="Scalar" Center="Cell">'
+                         f'{dataset(f"{name}_values", values[:, None])}</Attribute></Grid>')
+    viewer.destroy()
+    info = ET.Element("Information", Name="physical_groups", Value=json.dumps(groups))
+    tmp_xdmf.write_text('<?xml version="1.0"?>\n<Xdmf Version="3.0" xmlns:xi="https://www.w3.org/2001/XInclude">'
+                        f'<Domain>{ET.tostring(info, encoding="unicode")}{"".join(grids)}</Domain></Xdmf>\n')
+    os.replace(tmp_h5, h5)
+    os.replace(tmp_xdmf, xdmf)
+
+
+def read(xdmf: Path, comm, gdim: int) -> tuple[dolfinx.mesh.Mesh, dolfinx.mesh.MeshTags, dolfinx.mesh.MeshTags,
+                                               dict[str, tuple[int, int]]]:
+    """(mesh, cell_tags, facet_tags, physical groups) from a file of
+    :func:`convert`, each rank reading its share of cells and nodes; the
+    mesh is partitioned as DOLFINx's gmsh reader partitions it (no ghost
+    cells) and its tags are named as that reader's."""
+    import basix.ufl
+    import dolfinx.io
+    import ufl
+
     from fibrousx import compat
 
+    root = ET.parse(xdmf).getroot()
+    info = root.find("Domain/Information[@Name='physical_groups']")
+    groups = {name: (int(d), int(t)) for name, (d, t) in json.loads(info.get("Value", "") if info is not None
+                                                                       else "{}").items()}
+    with dolfinx.io.XDMFFile(comm, str(xdmf), "r") as f:
+        cell, degree = f.read_cell_type("mesh")
+        cells = f.read_topology_data("mesh")
+        x = f.read_geometry_data("mesh")
+        element = basix.ufl.element(basix.ElementFamily.P, cell.name, degree, basix.LagrangeVariant.equispaced,
+                                    shape=(gdim,))
+        msh = compat.create_mesh(comm, cells, np.ascontiguousarray(x[:, :gdim]), ufl.Mesh(element))
+        tdim = msh.topology.dim
+        tags = []
+        for name, dim in (("cell_tags", tdim), ("facet_tags", tdim - 1)):
+            msh.topology.create_connectivity(dim, tdim)
+            msh.topology.create_connectivity(dim, 0)
+            if root.find(f"Domain/Grid[@Name='{name}']") is not None:
+                tags.append(f.read_meshtags(msh, name))
+            else:
+                tags.append(dolfinx.mesh.meshtags(msh, dim, np.empty(0, np.int32), np.empty(0, np.int32)))
+    tags[0].name, tags[1].name = "Cell tags", "Facet tags"
+    return msh, tags[0], tags[1], groups
+
+
+def converted(msh: Path) -> Path:
+    """The XDMF file of ``msh``: beside it in the cache, or for a pinned
+    mesh in the cache under the hash of its content."""
+    if msh.parent == CACHE:
+        return msh.with_suffix(".xdmf")
+    return CACHE / f"{msh.stem}-{hashlib.sha256(msh.read_bytes()).hexdigest()[:16]}.xdmf"
+
+
+def mesh_file(geometry) -> Path:
+    """The ``.msh`` file of ``geometry``: a pinned one, else the cache's
+    (which may not exist yet)."""
     name = type(geometry).__name__
     pinned = [d / f"{name}-{parameter_key(geometry)}.msh" for d in PINNED]
-    path = next((p for p in pinned if p.exists()), CACHE / f"{name}-{cache_key(geometry)}.msh")
-    error = None
-    if comm.rank == 0 and not path.exists():
+    return next((p for p in pinned if p.exists()), CACHE / f"{name}-{cache_key(geometry)}.msh")
+
+
+def mesh(geometry, comm=MPI.COMM_WORLD) -> Mesh:
+    """The (cached) mesh of ``geometry`` on ``comm``: generated and converted
+    on rank 0 when missing, then read on every rank (:func:`read`)."""
+    path = mesh_file(geometry)
+    error, xdmf = None, None
+    if comm.rank == 0:
         try:
-            generate(geometry, path)
+            if not path.exists():
+                generate(geometry, path)
+            xdmf = converted(path)
+            if not xdmf.exists():
+                xdmf.parent.mkdir(parents=True, exist_ok=True)
+                convert(path, xdmf, geometry.dim)
         except Exception as exc:  # reported on every rank below
             error = f"mesh generation failed for {geometry.parameters()}: {exc}"
-    error = comm.bcast(error, root=0)
-    if error:
+    error, xdmf = comm.bcast((error, xdmf), root=0)
+    if error or xdmf is None:
         raise RuntimeError(error)
-    return Mesh(*compat.read_msh(path, comm, gdim=geometry.dim), geometry, path)
+    return Mesh(*read(xdmf, comm, gdim=geometry.dim), geometry, path)
