@@ -1,0 +1,58 @@
+"""The 3D default, inexact Newton (CG to the Eisenstat–Walker forcing term),
+and the convergence check's own linear solve, which is to the linear
+solver's tolerance whatever forcing term SNES used last.  On the committed
+octant of tests/test_solver_options.py, serial and under mpirun -n 2."""
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+from test_solver_options import displacements, octant
+
+
+def relative_linear_residual(solver):
+    """‖J δ − r‖₂ / ‖r‖₂ of the check's last linear solve (J the operator it
+    used, r its right-hand side, δ its solution)."""
+    r, dx = solver._r, solver._dx
+    Jdx = r.duplicate()
+    solver.snes.getKSP().getOperators()[0].mult(dx, Jdx)
+    Jdx.axpy(-1.0, r)
+    out = Jdx.norm() / r.norm()
+    Jdx.destroy()
+    return out
+
+
+@pytest.mark.mpi
+def test_the_check_solves_its_correction_to_ksp_rtol_under_eisenstat_walker():
+    """With loose forcing terms (at most 0.5) SNES's last linear solves are
+    loose, but the check's correction solves J δ = r to ksp_rtol 1e-8 (in
+    CG's preconditioned norm): measured ‖J δ − r‖/‖r‖ 6.6e-9 (serial),
+    tolerance 2e-8; the forcing terms stay on for the next solve."""
+    problem = octant({"snes_ksp_ew_rtol0": 0.5, "snes_ksp_ew_rtolmax": 0.5})
+    solver = problem.solver
+    assert solver.snes.getUseEW()  # the 3D default
+    steps = problem.solve()
+    assert all(s.converged for s in steps)
+    residual = relative_linear_residual(solver)
+    if MPI.COMM_WORLD.rank == 0:
+        print(f"check's linear residual {residual:.2e}, update ratios {[f'{s.update:.1e}' for s in steps]}")
+    assert residual <= 2e-8
+    assert solver.snes.getUseEW()
+    solver.destroy()
+
+
+@pytest.mark.mpi
+def test_exact_linear_solves_give_the_default_field():
+    """Newton with CG to 1e-8 in every iteration (the default before inexact
+    Newton) against the default: max |u − u_default| at 60 points, measured
+    6.9e-14 of max |u| (serial); tolerance 1e-8, the check's update tolerance."""
+    fields = []
+    for options in (None, {"snes_ksp_ew": "false"}):
+        problem = octant(options)
+        assert problem.solver.snes.getUseEW() == (options is None)
+        assert all(s.converged for s in problem.solve())
+        fields.append(displacements(problem))
+        problem.solver.destroy()
+    difference = np.max(np.abs(fields[1] - fields[0])) / np.max(np.abs(fields[0]))
+    if MPI.COMM_WORLD.rank == 0:
+        print(f"exact vs inexact Newton: {difference:.2e}")
+    assert difference <= 1e-8
