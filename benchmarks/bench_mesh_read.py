@@ -2,14 +2,13 @@
 which distributes from rank 0) against the converted XDMF/HDF5 read by every
 rank (fibrousx.meshing.read): time and peak memory per rank.
 
-    stack/run python3 benchmarks/bench_3d.py octant --h 0.05 --mesh-only    # make and convert the mesh once
     stack/run mpirun -n 2 python3 benchmarks/bench_mesh_read.py octant --h 0.05 --via msh
     stack/run mpirun -n 2 python3 benchmarks/bench_mesh_read.py octant --h 0.05 --via xdmf
 
 One reader per process (peak memory is a process's high-water mark): run
 it once per ``--via``.  The mesh comes from the mesh cache (made there if
-missing, before the measurement); the resident set is printed before the
-read (imports) and at its peak.
+missing, before the measurement, without reading it); the resident set is
+printed before the read (imports) and at its peak.
 """
 
 from __future__ import annotations
@@ -36,8 +35,7 @@ def main():
     args = p.parse_args()
     comm = MPI.COMM_WORLD
     geo = geometry_of(args.case, args.h).nondimensional()
-    path = comm.bcast(meshing.mesh(geo, MPI.COMM_SELF).path if comm.rank == 0 else None)  # made, not measured
-    xdmf = meshing.converted(path)
+    path, xdmf = comm.bcast(meshing.files(geo) if comm.rank == 0 else None)  # made where missing, not read
     before = comm.gather(rss_mib())
     comm.barrier()
     t0 = time.perf_counter()

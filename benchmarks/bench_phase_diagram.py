@@ -3,12 +3,16 @@
     stack/run python3 benchmarks/bench_phase_diagram.py [--workers 2] [--quick]
 
 Runs the shipped study file fig3e.toml into a fresh temporary folder (so
-nothing is resumed) and prints each case's time and Newton iterations.
+nothing is resumed) and prints each case's time and Newton iterations, the
+wall time, cases per minute and the load average (1 min) before and after.
+Each worker process imports DOLFINx once and keeps FFCx's compiled forms
+across its cases; meshes come from the mesh cache (one per α).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -24,6 +28,7 @@ def main():
     import fibrousx.studies
 
     study = sweep.load(Path(fibrousx.studies.__file__).with_name("fig3e.toml"), quick=args.quick)
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         rows = sweep.run(study, out, workers=args.workers)
@@ -32,7 +37,8 @@ def main():
     for r in rows:
         print(f"{r['case']:28s} {r['status']:10s} {r['dofs']:>7} {r['newton_iterations']:>7} {r['seconds']:>8} "
               f"{float(r['X_t_over_R']):7.2f}")
-    print(f"\n{len(rows)} cases, {args.workers} workers: wall time {wall:.0f} s; "
+    print(f"\n{len(rows)} cases, {args.workers} workers: wall time {wall:.0f} s, {60 * len(rows) / wall:.1f} cases "
+          f"per minute (load average {load:.1f} before, {os.getloadavg()[0]:.1f} after); "
           f"sum of case times {sum(float(r['seconds']) for r in rows):.0f} s; "
           f"Newton iterations {sum(int(r['newton_iterations']) for r in rows)}")
 

@@ -295,22 +295,30 @@ def mesh_file(geometry) -> Path:
     return next((p for p in pinned if p.exists()), CACHE / f"{name}-{cache_key(geometry)}.msh")
 
 
+def files(geometry) -> tuple[Path, Path]:
+    """The ``.msh`` file of ``geometry`` and its XDMF conversion, made
+    (gmsh, then :func:`convert`) where missing; one process."""
+    path = mesh_file(geometry)
+    if not path.exists():
+        generate(geometry, path)
+    xdmf = converted(path)
+    if not xdmf.exists():
+        xdmf.parent.mkdir(parents=True, exist_ok=True)
+        convert(path, xdmf, geometry.dim)
+    return path, xdmf
+
+
 def mesh(geometry, comm=MPI.COMM_WORLD) -> Mesh:
     """The (cached) mesh of ``geometry`` on ``comm``: generated and converted
-    on rank 0 when missing, then read on every rank (:func:`read`)."""
-    path = mesh_file(geometry)
-    error, xdmf = None, None
+    on rank 0 when missing (:func:`files`), then read on every rank
+    (:func:`read`)."""
+    error, made = None, None
     if comm.rank == 0:
         try:
-            if not path.exists():
-                generate(geometry, path)
-            xdmf = converted(path)
-            if not xdmf.exists():
-                xdmf.parent.mkdir(parents=True, exist_ok=True)
-                convert(path, xdmf, geometry.dim)
+            made = files(geometry)
         except Exception as exc:  # reported on every rank below
             error = f"mesh generation failed for {geometry.parameters()}: {exc}"
-    error, xdmf = comm.bcast((error, xdmf), root=0)
-    if error or xdmf is None:
+    error, made = comm.bcast((error, made), root=0)
+    if error or made is None:
         raise RuntimeError(error)
-    return Mesh(*read(xdmf, comm, gdim=geometry.dim), geometry, path)
+    return Mesh(*read(made[1], comm, gdim=geometry.dim), geometry, made[0])

@@ -4,8 +4,7 @@
 conditions, nothing about cells.  PETSc options pass through under a prefix
 (default ``fibrousx_``), so ``-fibrousx_ksp_type gmres`` or an options dict
 chooses the linear solver; defaults are LU (MUMPS) in 2D and CG + GAMG with
-the rigid-body near-nullspace in 3D, to the Eisenstat–Walker forcing term
-(inexact Newton).  Given the total energy Π, SNES has it as its
+the rigid-body near-nullspace in 3D.  Given the total energy Π, SNES has it as its
 objective, for the line searches that use one (``bt``, ``cp``) and for trust
 regions (``newtontr``); the default takes full Newton steps.
 
@@ -94,14 +93,15 @@ def default_options(gdim: int, linear: bool) -> dict:
     if gdim == 2:
         opts.update({"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"})
     else:
-        # Inexact Newton: CG to the Eisenstat–Walker forcing term, at most 1e-2
-        # (it shrinks as Newton converges); the convergence check solves its
-        # own system to ksp_rtol (benchmarks/bench_3d.py, 35 k DOFs: 61 % fewer
-        # CG iterations, 43 % less CPU time, the same field to 7e-15).
+        # CG to 1e-8 in every Newton iteration.  Inexact Newton (snes_ksp_ew,
+        # forcing terms at most 1e-2) took 43 % less CPU time at 35 k DOFs, but
+        # at 301 k its last, inexact steps meet SNES's absolute tolerance with
+        # a free residual of 3e-8–1e-7 of the reaction, which the check refuses
+        # (benchmarks/bench_3d.py): not the default until SNES stops relative
+        # to the reaction.
         opts.update({"ksp_type": "cg", "ksp_rtol": 1e-8, "ksp_max_it": 1000, "pc_type": "gamg",
                      "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
-                     "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg",
-                     "snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 1e-2, "snes_ksp_ew_rtolmax": 1e-2})
+                     "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg"})
     return opts
 
 

@@ -1,12 +1,11 @@
-"""The 3D default, inexact Newton (CG to the Eisenstat–Walker forcing term),
-and the convergence check's own linear solve, which is to the linear
-solver's tolerance whatever forcing term SNES used last.  On the committed
-octant of tests/test_solver_options.py, serial and under mpirun -n 2."""
+"""Inexact Newton in 3D (CG to the Eisenstat–Walker forcing term): the
+convergence check's own linear solve is to the linear solver's tolerance,
+whatever forcing term SNES used last.  On the committed octant of
+tests/test_solver_options.py, serial and under mpirun -n 2."""
 
-import numpy as np
 import pytest
 from mpi4py import MPI
-from test_solver_options import displacements, octant
+from test_solver_options import octant
 
 
 def relative_linear_residual(solver):
@@ -27,9 +26,9 @@ def test_the_check_solves_its_correction_to_ksp_rtol_under_eisenstat_walker():
     loose, but the check's correction solves J δ = r to ksp_rtol 1e-8 (in
     CG's preconditioned norm): measured ‖J δ − r‖/‖r‖ 6.6e-9 (serial),
     tolerance 2e-8; the forcing terms stay on for the next solve."""
-    problem = octant({"snes_ksp_ew_rtol0": 0.5, "snes_ksp_ew_rtolmax": 0.5})
+    problem = octant({"snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 0.5, "snes_ksp_ew_rtolmax": 0.5})
     solver = problem.solver
-    assert solver.snes.getUseEW()  # the 3D default
+    assert solver.snes.getUseEW()
     steps = problem.solve()
     assert all(s.converged for s in steps)
     residual = relative_linear_residual(solver)
@@ -38,21 +37,3 @@ def test_the_check_solves_its_correction_to_ksp_rtol_under_eisenstat_walker():
     assert residual <= 2e-8
     assert solver.snes.getUseEW()
     solver.destroy()
-
-
-@pytest.mark.mpi
-def test_exact_linear_solves_give_the_default_field():
-    """Newton with CG to 1e-8 in every iteration (the default before inexact
-    Newton) against the default: max |u − u_default| at 60 points, measured
-    6.9e-14 of max |u| (serial); tolerance 1e-8, the check's update tolerance."""
-    fields = []
-    for options in (None, {"snes_ksp_ew": "false"}):
-        problem = octant(options)
-        assert problem.solver.snes.getUseEW() == (options is None)
-        assert all(s.converged for s in problem.solve())
-        fields.append(displacements(problem))
-        problem.solver.destroy()
-    difference = np.max(np.abs(fields[1] - fields[0])) / np.max(np.abs(fields[0]))
-    if MPI.COMM_WORLD.rank == 0:
-        print(f"exact vs inexact Newton: {difference:.2e}")
-    assert difference <= 1e-8
