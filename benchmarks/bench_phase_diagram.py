@@ -33,10 +33,10 @@ def main():
         t0 = time.perf_counter()
         rows = sweep.run(study, out, workers=args.workers)
         wall = time.perf_counter() - t0
-    print(f"\n{'case':28s} {'status':10s} {'DOFs':>7s} {'Newton':>7s} {'seconds':>8s} {'X_t/R':>7s}")
+    print(f"\n{'case':28s} {'status':10s} {'DOFs':>7s} {'Newton':>7s} {'seconds':>8s} {'X_t/R':>9s}")
     for r in rows:
         print(f"{r['case']:28s} {r['status']:10s} {r['dofs']:>7} {r['newton_iterations']:>7} {r['seconds']:>8} "
-              f"{float(r['X_t_over_R']):7.2f}")
+              f"{str(r['X_t_over_R']):>9s}")  # a censored reach reads ">bound"
     print(f"\n{len(rows)} cases, {args.workers} workers: wall time {wall:.0f} s, {60 * len(rows) / wall:.1f} cases "
           f"per minute (load average {load:.1f} before, {os.getloadavg()[0]:.1f} after); "
           f"sum of case times {sum(float(r['seconds']) for r in rows):.0f} s; "
