@@ -95,10 +95,11 @@ def default_options(gdim: int, linear: bool) -> dict:
     else:
         # CG to 1e-8 in every Newton iteration.  Inexact Newton (snes_ksp_ew,
         # forcing terms at most 1e-2) took 43 % less CPU time at 35 k DOFs, but
-        # at 301 k its last, inexact steps meet SNES's absolute tolerance with
-        # a free residual of 3e-8–1e-7 of the reaction, which the check refuses
-        # (benchmarks/bench_3d.py): not the default until SNES stops relative
-        # to the reaction.
+        # at 318 k (2 ranks) SNES stopped (CONVERGED_FNORM_RELATIVE: 1e-10 of a
+        # step's first residual, which the Dirichlet data dominate) after an
+        # inexact last step, with a free residual 2.7e-8–1.3e-7 of the reaction,
+        # and the check refused five steps in a row (benchmarks/bench_3d.py):
+        # not the default until SNES stops relative to the reaction.
         opts.update({"ksp_type": "cg", "ksp_rtol": 1e-8, "ksp_max_it": 1000, "pc_type": "gamg",
                      "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
                      "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg"})
