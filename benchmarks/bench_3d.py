@@ -4,7 +4,7 @@ residual assembly, GAMG set-up, CG), counts, memory per DOF.
     stack/run python3 benchmarks/bench_3d.py octant --h 0.3              # 35 349 DOFs, one rank
     stack/run mpirun -n 2 python3 benchmarks/bench_3d.py octant --h 0.05  # 123 987 DOFs
     stack/run mpirun -n 2 python3 benchmarks/bench_3d.py octant --h 0.024 --log-view   # 318 171 DOFs
-    stack/run mpirun -n 2 python3 benchmarks/bench_3d.py box --h 0.04 --contraction 0.3   # about 1.2 M DOFs
+    stack/run mpirun -n 2 python3 benchmarks/bench_3d.py box --h 0.05 --contraction 0.3   # 830 211 DOFs
     stack/run python3 benchmarks/bench_3d.py box --h 0.3 --contraction 0.3   # 96 651 DOFs
                                          # the whole α = 2/3 cell in [−L, L]³, no symmetry
     stack/run mpirun -n 2 python3 benchmarks/bench_3d.py protrusion --contraction 0.3   # about 300 k DOFs
