@@ -94,6 +94,13 @@ def default_options(gdim: int, linear: bool) -> dict:
     if gdim == 2:
         opts.update({"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"})
     else:
+        # CG to 1e-8 in every Newton iteration.  Inexact Newton (snes_ksp_ew,
+        # forcing terms at most 1e-2) took 43 % less CPU time at 35 k DOFs, but
+        # at 318 k (2 ranks) SNES stopped (CONVERGED_FNORM_RELATIVE: 1e-10 of a
+        # step's first residual, which the Dirichlet data dominate) after an
+        # inexact last step, with a free residual 2.7e-8–1.3e-7 of the reaction,
+        # and the check refused five steps in a row (benchmarks/bench_3d.py):
+        # not the default until SNES stops relative to the reaction.
         opts.update({"ksp_type": "cg", "ksp_rtol": 1e-8, "ksp_max_it": 1000, "pc_type": "gamg",
                      "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
                      "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg"})
@@ -347,7 +354,12 @@ class NewtonSolver:
         if iterations == 0:
             self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
+        ew = self.snes.getUseEW()
+        if ew:  # the correction to the linear solver's own tolerance, not to the last forcing term
+            self.snes.setUseEW(False)
+            ksp.setTolerances(rtol=float(self._options.get("ksp_rtol", 1e-8)))
         ksp.solve(r, dx)
+        self.snes.setUseEW(ew)
         correction = dx.norm(PETSc.NormType.NORM_INFINITY) if ksp.getConvergedReason() > 0 else math.inf
         return _ratio(math.sqrt(free), math.sqrt(held)), _ratio(correction, scale)
 
