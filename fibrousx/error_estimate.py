@@ -29,6 +29,7 @@ domain) has no estimate.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -95,7 +96,7 @@ def two_mesh_errors(own: dict, other: dict, direction: str) -> dict:
     for name, (value, kind, X) in own.items():
         p = FORMAL_ORDER[kind]
         there = other.get(name, (None,))[0]
-        record = {"ratio": r, "order_assumed": p, "safety_factor": SAFETY_UNVERIFIED}
+        record: dict[str, Any] = {"ratio": r, "order_assumed": p, "safety_factor": SAFETY_UNVERIFIED}
         if X is not None:
             at = [k * X[0] for k in MULTIPLES if k * X[0] <= X[-1]]
             record.update(X_over_R=at, value=np.interp(at, X, value).tolist(),
@@ -129,10 +130,11 @@ def estimate(case, problem, measures: dict, measure) -> dict:
 
     factor = FACTORS[case.error_estimate]
     geometry = other_geometry(case.geometry, case.error_estimate)
-    out = {"method": (f"one {case.error_estimate} solve of the case's mesh family (size field x {factor:.4g}); "
-                      "two meshes give no observed order, so each measure's formal order is assumed, with "
-                      f"safety factor {SAFETY_UNVERIFIED:g}"),
-           "other_mesh": {"h_cell": geometry.h_cell, "growth": geometry.growth, "h_max": geometry.h_max}}
+    method = (f"one {case.error_estimate} solve of the case's mesh family (size field x {factor:.4g}); "
+              "two meshes give no observed order, so each measure's formal order is assumed, with "
+              f"safety factor {SAFETY_UNVERIFIED:g}")
+    size = {"h_cell": geometry.h_cell, "growth": geometry.growth, "h_max": geometry.h_max}
+    out: dict[str, Any] = {"method": method, "other_mesh": size}
     own = headline(measures)
     other = CellProblem(geometry, case.material, case.contraction, degree=case.degree, boundaries=case.boundaries,
                         comm=problem.mesh.mesh.comm, petsc_options=case.petsc_options)

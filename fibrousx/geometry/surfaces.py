@@ -33,6 +33,7 @@ import functools
 import logging
 import math
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -267,8 +268,9 @@ class TriangulatedSurface:
         import pyvista
 
         cells = np.column_stack([np.full(len(self.faces), 3), self.faces]).ravel()
-        _, closest = pyvista.PolyData(self.vertices, cells).find_closest_cell(
+        found = pyvista.PolyData(self.vertices, cells).find_closest_cell(
             np.asarray(points, dtype=float), return_closest_point=True)
+        closest = cast(tuple, found)[1]
         return np.asarray(closest).reshape(-1, 3)
 
     def transformed(self, scale=1.0, rotation=None, translation=(0.0, 0.0, 0.0)) -> TriangulatedSurface:

@@ -83,8 +83,10 @@ def read(path, key, coordinates) -> dict:
                         "run without --resume to start afresh")
     if coordinates is None:
         return state
-    distance, index = cKDTree(stored).query(coordinates) if len(stored) == len(coordinates) else (None, None)
-    if distance is None or distance.max(initial=0.0) > MATCH or len(set(index)) != len(index):
+    if len(stored) != len(coordinates):
+        raise UserError(f"--resume: {path} was written on another mesh; run without --resume to start afresh")
+    distance, index = cKDTree(stored).query(coordinates)
+    if distance.max(initial=0.0) > MATCH or len(set(index)) != len(index):
         raise UserError(f"--resume: {path} was written on another mesh; run without --resume to start afresh")
     state["ms"] = state["ms"].reshape(-1, len(stored))[:, index]
     state["m"] = state["m"][index] if len(state["m"]) else state["m"]

@@ -317,7 +317,7 @@ def fit_field(model, beads, m0=None, drift0=None, max_iterations=200, log=None, 
     base = model.affine(model.case.contraction) if m0 is None else np.array(m0, dtype=float)
     drift = np.zeros(nd) if drift0 is None else np.asarray(drift0, dtype=float)
     history, evaluations, failed = [], [0], [0]
-    last = {}
+    last: dict = {}
 
     def split(z):
         x = z / scale
