@@ -127,7 +127,7 @@ def _project(problem, names, on, values):
     blocks = V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts
     off = np.setdiff1d(np.arange(blocks, dtype=np.int32), on)
     elsewhere = dolfinx.fem.dirichletbc(np.zeros(domain.geometry.dim, dtype=PETSc.ScalarType), off, V)
-    A = dolfinx.fem.petsc.assemble_matrix(mass, bcs=[elsewhere], diagonal=1.0)
+    A = dolfinx.fem.petsc.assemble_matrix(mass, bcs=[elsewhere])  # 1 on the constrained diagonal
     A.assemble()
     traction = dolfinx.fem.Function(V, name="traction")
     rhs = dolfinx.fem.Function(V)
