@@ -575,8 +575,9 @@ def test_report_never_prints_a_missing_or_nan_measure_as_a_number(tmp_path):
     (tmp_path / "fig7").mkdir()
     fig7.Result(quick=True, material={}, strain=nan, total_stress=nan, bulk_stress=nan, fibre_stress=nan,
                 fibre_share_of_stress_at_5_percent=float("nan"), matrix_u_over_u0_at_10R=None,
-                matrix_range_10_percent=float("nan"), matrix_field=None, substrate_X_c=None,
-                substrate_X_over_R=None, substrate_u_over_u0=None, failed={}).save(tmp_path / "fig7")
+                matrix_range_10_percent=float("nan"), matrix_range_10_percent_error=None, matrix_field=None,
+                substrate_X_c=None, substrate_X_c_error=None, substrate_X_over_R=None, substrate_u_over_u0=None,
+                failed={}).save(tmp_path / "fig7")
     p = cli("report", tmp_path)
     assert p.returncode == 0, p.stderr
     rows = [r for r in (tmp_path / "report.md").read_text().splitlines() if r.startswith("| 7")]
