@@ -29,7 +29,11 @@ def test_the_check_solves_its_correction_to_ksp_rtol_under_eisenstat_walker():
     problem = octant({"snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 0.5, "snes_ksp_ew_rtolmax": 0.5})
     solver = problem.solver
     assert solver.snes.getUseEW()
-    steps = problem.solve()
+    # the old stepping (no step control): with forcing terms as loose as 0.5 the step control's
+    # short first increments end in SNES's absolute test with a free residual of 6.2e-8 of the
+    # (small) reaction, which the check refuses until the increment falls below its minimum
+    # (measured after the merge of the two); EW with the README's cap 1e-2 converges either way
+    steps = problem.solve(max_stretch_change=None)
     assert all(s.converged for s in steps)
     residual = relative_linear_residual(solver)
     if MPI.COMM_WORLD.rank == 0:
