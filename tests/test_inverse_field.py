@@ -192,6 +192,7 @@ def test_solution_file_holds_the_fitted_field(data, shared):
     MPI.COMM_WORLD.barrier()
     assert main(["sample", str(tmp_path / "out"), "--points", str(tmp_path / "p.csv"),
                  "--out", str(tmp_path / "s.csv")]) == 0
+    MPI.COMM_WORLD.barrier()  # rank 0 writes s.csv
     sampled = np.loadtxt(tmp_path / "s.csv", delimiter=",", skiprows=1)[:, 3:]
     fitted = np.array(res["beads"]["fitted"]) - np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")])
     assert np.abs(sampled - fitted).max() < 5e-10 * np.abs(fitted).max()  # measured 1.4e-10 (10 digits), tol. 5e-10
