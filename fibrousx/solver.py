@@ -33,7 +33,7 @@ import numpy as np
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fibrousx import compat
+from fibrousx import compat, petsc_options
 from fibrousx.errors import UserError
 
 _counter = itertools.count()
@@ -177,8 +177,7 @@ class NewtonSolver:
         # other's; options the user set under ``prefix`` override them.
         self.prefix = f"{prefix}{next(_counter)}_"
         db = PETSc.Options()
-        user = {k[len(prefix):]: v for k, v in db.getAll().items()
-                if k.startswith(prefix) and not k[len(prefix):][:1].isdigit()}
+        user = petsc_options.given(prefix)
         defaults = default_options(gdim, linear)
         self._options = {**defaults, **(options or {}), **user}
         for k, v in self._options.items():
