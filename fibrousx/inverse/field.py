@@ -36,6 +36,8 @@ control DOFs gathered in rank order, the same iteration on every rank);
 
 from __future__ import annotations
 
+import functools
+
 import dolfinx
 import dolfinx.fem
 import dolfinx.fem.petsc
@@ -220,10 +222,8 @@ class FieldModel(BeadModel):
             obj.destroy()
         return f.x.array.copy()
 
-    def lumped_mass(self):
-        """The surface mass M_Γ lumped by scaling its diagonal (Hinton, Rock
-        and Zienkiewicz) to the total of its row sums over the control DOFs:
-        positive on quadratic triangles too, whose vertex row sums vanish."""
+    @functools.cached_property
+    def _lumped_mass(self):
         M = dolfinx.fem.petsc.assemble_matrix(self._mass)
         M.assemble()
         d = M.createVecLeft()
@@ -240,6 +240,13 @@ class FieldModel(BeadModel):
         comm = self.problem.mesh.mesh.comm
         total, diagonal = (comm.allreduce(float(a[: self.owned][mine].sum())) for a in (rows, f.x.array))
         return f.x.array * (total / diagonal)
+
+    def lumped_mass(self):
+        """The surface mass M_Γ lumped by scaling its diagonal (Hinton, Rock
+        and Zienkiewicz) to the total of its row sums over the control DOFs:
+        positive on quadratic triangles too, whose vertex row sums vanish
+        (assembled once per model)."""
+        return self._lumped_mass.copy()
 
 
 class Controls:

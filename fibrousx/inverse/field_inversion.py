@@ -152,7 +152,7 @@ def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation
     check_options(alpha, max_iterations)
     out = Path(out)
     beads, names, counts = load(case, beads_path, units, case_units, (), rotation, control="field")
-    key = checkpoint.fingerprint(case, beads, {"rotation": rotation, "alpha": alpha, "max_iterations": max_iterations})
+    key = checkpoint.fingerprint(case, beads, {"rotation": rotation, "alpha": alpha})
     where = checkpoint.path_for(out)
     if resume:
         agree(comm, lambda: checkpoint.check(where, key), root_only=True)

@@ -171,11 +171,11 @@ def fit(model, beads, x0=None, max_nfev=40, log=None) -> dict:
            "rms_residual": float(np.sqrt(np.mean(((model.displacements(sol.x) - beads.u) ** 2).sum(axis=1)))),
            "success": bool(sol.success), "message": str(sol.message), "evaluations": int(sol.nfev),
            "jacobian_evaluations": int(sol.njev), "misfit_history": history}
+    cov = covariance(sol.jac, s2, rcond=RCOND)
     if all(estimates[k]["identified"] for k in STRAINS):
         i, j = names.index("epsilon_a"), names.index("epsilon_b")
-        cov = covariance(sol.jac, s2, rcond=RCOND)
         out["derived"] = contraction_errors(sol.x[i], sol.x[j], cov[np.ix_([i, j], [i, j])])
-    out["contractility"] = contractility_estimate(model, sol.x, covariance(sol.jac, s2, rcond=RCOND), identified)
+    out["contractility"] = contractility_estimate(model, sol.x, cov, identified)
     fitted = model.displacements(sol.x)
     out["beads"] = {"line": beads.lines.tolist(), "x": beads.x.tolist(), "measured": beads.u.tolist(),
                     "fitted": fitted.tolist(), "residual": (fitted - beads.u).tolist()}
