@@ -142,8 +142,8 @@ def estimate(case, problem, measures: dict, measure) -> dict:
     try:
         other.solve(**case.stepping)
         other_measures = measure(case, other)
-    except ConvergenceError as exc:  # collective: the same on every rank
-        return {**out, "measures": None, "error": f"the {case.error_estimate} mesh's solve failed: {exc}"}
+    except (ConvergenceError, ValueError) as exc:  # collective (the solve; the measures' point searches)
+        return {**out, "measures": None, "error": f"the {case.error_estimate} mesh's solve or measures failed: {exc}"}
     finally:
         other.solver.destroy()
     return {**out, "measures": two_mesh_errors(own, headline(other_measures, {k: v[2] for k, v in own.items()}),

@@ -339,7 +339,11 @@ def _unused_petsc_options(solver, case, results, comm):
     that the solver never read, likely misspelt: in results.json and the log."""
     from fibrousx import petsc_options
 
-    unused = petsc_options.unused(solver.prefix, {**case.petsc_options, **solver.options_from_command_line})
+    try:  # advisory: a PETSc library this lookup cannot reach must not cost the run its results
+        unused = petsc_options.unused(solver.prefix, {**case.petsc_options, **solver.options_from_command_line})
+    except (OSError, IndexError, AttributeError, RuntimeError) as exc:
+        log.warning("[%s] could not ask PETSc which options it used (%s)", case.name, exc)
+        return
     if unused:
         results["petsc_options_unused"] = unused
         if comm.rank == 0:

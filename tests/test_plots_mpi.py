@@ -48,4 +48,3 @@ def test_contour_fields_gather_every_ranks_cells(tmp_path_factory):
             print(f"{name}: {len(values)} cells, largest difference {np.abs(values - serial_values).max():.1e}")
             assert np.allclose(values, serial_values, rtol=0, atol=1.5e-15)
         assert len(strain.midpoints) == len(strain.direction) == len(strain.triangles)
-    comm.barrier()
