@@ -375,6 +375,8 @@ def _run_case(name, d, out, fields):
     except Exception as exc:
         return f"{type(exc).__name__}: {exc}"
     finally:
+        if errors.interrupted():  # an interrupt PETSc turned into its own error still ends the worker
+            os._exit(128 + errors.interrupted())
         _idle()
     return None
 
@@ -399,7 +401,10 @@ def _pool(cases, out, workers, fields, finish):
         pool.shutdown(wait=False, cancel_futures=True)
         for worker in multiprocessing.active_children():
             worker.terminate()
-            worker.join()
+            worker.join(timeout=30)
+            if worker.is_alive():  # it absorbed the SIGTERM: no sweep waits on a worker for ever
+                worker.kill()
+                worker.join()
         raise
     pool.shutdown()
     return unfinished
