@@ -2,7 +2,10 @@
 
 The mesh of a :mod:`fibrousx.geometry` object is generated once on rank 0
 into ``CACHE/<Type>-<hash>.msh``, converted once (rank 0, gmsh alone) into
-XDMF/HDF5 beside it (:func:`convert`: ``<Type>-<hash>.xdmf`` and ``.h5``),
+XDMF/HDF5 beside it (:func:`convert`: ``<Type>-<hash>-x<converter>.xdmf``
+and ``.h5``, ``<converter>`` the hash of the converter's source, so a changed
+converter never reuses a stale file; a file that does not open as XDMF/HDF5
+is converted again),
 and read from that on the communicator, every rank reading its own share of
 cells and nodes (:func:`read`), so that no rank holds the whole mesh.  The
 file keeps gmsh's node and element order, so ``input_global_indices``,
@@ -280,12 +283,32 @@ def read(xdmf: Path, comm, gdim: int) -> tuple[dolfinx.mesh.Mesh, dolfinx.mesh.M
     return msh, tags[0], tags[1], groups
 
 
+def converter_hash() -> str:
+    """The hash of :func:`convert`'s source and of the helpers it calls."""
+    return _hash([inspect.getsource(f) for f in (convert, _marked_elements, _vtk_order)]
+                 + [repr(sorted(_XDMF_TYPES.items()))])[:8]
+
+
 def converted(msh: Path) -> Path:
-    """The XDMF file of ``msh``: beside it in the cache, or for a pinned
-    mesh in the cache under the hash of its content."""
-    if msh.parent == CACHE:
-        return msh.with_suffix(".xdmf")
-    return CACHE / f"{msh.stem}-{hashlib.sha256(msh.read_bytes()).hexdigest()[:16]}.xdmf"
+    """The XDMF file of ``msh`` made by today's converter: beside it in the
+    cache, or for a pinned mesh in the cache under the hash of its content."""
+    stem = msh.stem if msh.parent == CACHE else f"{msh.stem}-{hashlib.sha256(msh.read_bytes()).hexdigest()[:16]}"
+    return CACHE / f"{stem}-x{converter_hash()}.xdmf"
+
+
+def readable(xdmf: Path) -> bool:
+    """Whether ``xdmf`` and its HDF5 file are whole: the XML parses, holds the
+    mesh grid, and the data file starts with HDF5's signature (a file cut
+    short by a killed conversion, or damaged since, is converted again
+    rather than read collectively, where one rank's error would hang the
+    others)."""
+    h5 = xdmf.with_suffix(".h5")
+    try:
+        whole = ET.parse(xdmf).getroot().find("Domain/Grid[@Name='mesh']") is not None
+        with h5.open("rb") as f:
+            return whole and f.read(8) == b"\x89HDF\r\n\x1a\n"
+    except (OSError, ET.ParseError):
+        return False
 
 
 def mesh_file(geometry) -> Path:
@@ -303,7 +326,7 @@ def files(geometry) -> tuple[Path, Path]:
     if not path.exists():
         generate(geometry, path)
     xdmf = converted(path)
-    if not xdmf.exists():
+    if not readable(xdmf):
         xdmf.parent.mkdir(parents=True, exist_ok=True)
         convert(path, xdmf, geometry.dim)
     return path, xdmf

@@ -87,3 +87,22 @@ def test_conversion_is_reused(mesh_cache):
     meshing.mesh(geo, MPI.COMM_SELF)
     assert (xdmf.stat().st_mtime_ns, xdmf.with_suffix(".h5").stat().st_mtime_ns) == stamp
     assert xdmf.parent == mesh_cache
+
+
+def test_a_damaged_conversion_is_made_again(mesh_cache):
+    """An HDF5 file cut short (a conversion killed half-way, a full disk) is
+    converted again, not read collectively; a conversion by another version
+    of the converter is not reused (its name carries the converter's hash)."""
+    from fibrousx import meshing
+
+    geo = GEOMETRIES["axisymmetric"]
+    first = meshing.mesh(geo, MPI.COMM_SELF)
+    xdmf = meshing.converted(first.path)
+    assert xdmf.name.endswith(f"-x{meshing.converter_hash()}.xdmf")
+    h5 = xdmf.with_suffix(".h5")
+    size = h5.stat().st_size
+    h5.write_bytes(b"\0" * 100)
+    assert not meshing.readable(xdmf)
+    again = meshing.mesh(geo, MPI.COMM_SELF)
+    assert meshing.readable(xdmf) and h5.stat().st_size == size
+    assert again.mesh.topology.index_map(2).size_global == first.mesh.topology.index_map(2).size_global
