@@ -1,6 +1,6 @@
 """The demos are part of the documentation: each runs in quick mode, its own
 assertions (the physics it teaches) hold, and it writes its picture.  The
-matrix and substrate demos also run under mpirun -n 2."""
+matrix, substrate, own-cell and inverse demos also run under mpirun -n 2."""
 
 import runpy
 import sys
@@ -11,7 +11,7 @@ from mpi4py import MPI
 
 DEMOS = Path(__file__).resolve().parent.parent / "demos"
 PARALLEL = {"demo_cell_in_matrix.py": "profiles.png", "demo_substrate.py": "sensing_distance.png",
-            "demo_own_cell.py": "slice.png"}
+            "demo_own_cell.py": "slice.png", "demo_inverse.py": "beads.png"}
 SERIAL = {"demo_fibrous_law.py": "curves.png", "demo_network.py": "network.png"}
 
 
