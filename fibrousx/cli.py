@@ -163,11 +163,13 @@ def cmd_sample(args):
     (x, y, z in the run's length unit); points outside the mesh (inside the
     cell, outside the gel) are written as nan and counted."""
     import csv
+    import io
 
     import numpy as np
 
     from fibrousx import solutions
     from fibrousx.inverse.beads import read_points
+    from fibrousx.results import atomic_write_text
     from fibrousx.sampling import Sampler, SymmetryMap
 
     out = validation.output_path("--out", args.out, folder=False)
@@ -179,11 +181,12 @@ def cmd_sample(args):
     values[sampler.outside] = np.nan
     from mpi4py import MPI
 
-    if MPI.COMM_WORLD.rank == 0:
-        with Path(out).open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["x", "y", "z", "ux", "uy", "uz"])
-            w.writerows([[f"{v:.10g}" for v in row] for row in np.hstack([points, values])])
+    if MPI.COMM_WORLD.rank == 0:  # whole or not at all, its folder made (an interrupt leaves no half file)
+        text = io.StringIO(newline="")
+        w = csv.writer(text)
+        w.writerow(["x", "y", "z", "ux", "uy", "uz"])
+        w.writerows([[f"{v:.10g}" for v in row] for row in np.hstack([points, values])])
+        atomic_write_text(out, text.getvalue())
     if len(sampler.outside):
         log.warning("%d of %d points lie outside the mesh (inside the cell or outside the gel): nan in %s",
                     len(sampler.outside), len(points), out)
@@ -213,10 +216,8 @@ def cmd_sweep(args):
 
     study = read_on_every_rank(args.study, lambda: sweep.load(args.study, quick=args.quick),
                                 lambda d: json.dumps(d, sort_keys=True, default=str))
-    settings = study.get("sweep", {})
     out = Path(args.out) if args.out else case_folder("output", study["name"])
-    rows = sweep.run(study, out, workers=args.workers or settings.get("workers", 2),
-                     ranks_per_case=args.ranks_per_case or settings.get("ranks_per_case", 1), fields=args.fields)
+    rows = sweep.run(study, out, workers=args.workers, ranks_per_case=args.ranks_per_case, fields=args.fields)
     failed = [r["case"] for r in rows if r["status"] != "converged"]
     log.info("%d of %d cases converged; wrote %s", len(rows) - len(failed), len(rows), out / "table.csv")
     bugs = [name for name in failed if "traceback" in (read_status(out / name) or {})]
@@ -430,7 +431,8 @@ def build_parser():
                    help="concurrent cases on this machine (default the study's [sweep] workers, else 2)")
     w.add_argument("--ranks-per-case", type=COUNT,
                    help="under mpirun: ranks of each case's sub-communicator, at most the mpirun's "
-                        "(default the study's [sweep] ranks_per_case, else 1)")
+                        "(default the study's [sweep] ranks_per_case, up to the mpirun's ranks "
+                        "(serially: 1), else 1)")
     w.add_argument("--fields", action="store_true", help="also write each case's ParaView files")
     w.add_argument("--quick", action="store_true", help="apply the study's [quick] overrides")
     w.set_defaults(func=cmd_sweep)

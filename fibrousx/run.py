@@ -156,25 +156,31 @@ def prepare(out: Path, files=RUN_FILES) -> Path:
                         "folder whole: move them, or give a new or empty folder, or an earlier run's")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        remove_abandoned(out)
+        remove_working_folders(out)
         return Path(tempfile.mkdtemp(prefix=f".{out.name}.running-{os.getpid()}@{socket.gethostname()}-",
                                      dir=out.parent))
     except OSError as exc:
         raise UserError(f"cannot create the output folder {out}: {exc.strerror}") from None
 
 
-def remove_abandoned(out: Path):
+def remove_working_folders(out: Path, abandoned_only: bool = True) -> list[Path]:
     """Remove the working folders of runs of ``out`` (``.<name>.running-<pid>@<host>-…``,
-    :func:`prepare`) whose process on this host is dead: killed by SIGKILL
-    or the out-of-memory killer, it could not remove its own."""
+    :func:`prepare`) and return them.  With ``abandoned_only`` only those whose
+    process on this host is dead, said in the log (killed by SIGKILL or the
+    out-of-memory killer, it could not remove its own); otherwise all of them
+    (a sweep's, for a case that only its worker, now ended, was running)."""
     host, start = socket.gethostname(), f".{out.name}.running-"
+    removed = []
     for folder in out.parent.glob(f"{glob.escape(start)}*"):
-        pid, _, where = folder.name[len(start):].rpartition("-")[0].partition("@")
-        if where != host or not pid.isdigit() or _alive(int(pid)):
-            continue
-        log.warning("%s is the working folder of a run (process %s) that ended without removing it: removed",
-                    folder, pid)
+        if abandoned_only:
+            pid, _, where = folder.name[len(start):].rpartition("-")[0].partition("@")
+            if where != host or not pid.isdigit() or _alive(int(pid)):
+                continue
+            log.warning("%s is the working folder of a run (process %s) that ended without removing it: removed",
+                        folder, pid)
         shutil.rmtree(folder, ignore_errors=True)
+        removed.append(folder)
+    return removed
 
 
 def _alive(pid: int) -> bool:

@@ -20,7 +20,9 @@ replaced only when its run ends) and a changed case reruns; an unreadable
 results.json is reported and its case rerun.  A failed case is recorded
 with its error and the sweep goes on.  Cases run on a pool of ``workers``
 processes (which end with the sweep's process), or, under
-``mpirun -n N``, on sub-communicators of ``ranks_per_case`` ranks.  A lock
+``mpirun -n N``, on sub-communicators of ``ranks_per_case`` ranks (a
+study's ``[sweep] ranks_per_case`` as far as the run has ranks, so
+serially one rank per case; ``--ranks-per-case`` beyond them is refused).  A lock
 file ``OUT/.lock`` keeps a second sweep out of the same folder.
 ``OUT/table.csv`` has one row per case: parameters, measures, status, time;
 ``OUT/sweep.log`` the sweep's progress and errors.
@@ -33,7 +35,6 @@ import copy
 import csv
 import ctypes
 import fcntl
-import glob
 import io
 import itertools
 import json
@@ -41,7 +42,6 @@ import logging
 import math
 import multiprocessing
 import os
-import shutil
 import signal
 import time
 import tomllib
@@ -53,7 +53,7 @@ from fibrousx import errors, petsc_options, validation
 from fibrousx.case import SECTIONS, Case, CaseError, section_keys
 from fibrousx.errors import UserError
 from fibrousx.results import UnreadableResults, atomic_write_text, is_censored, read_document, read_status
-from fibrousx.run import agree, case_folder, log_file, record, remove_abandoned
+from fibrousx.run import agree, case_folder, log_file, record, remove_working_folders
 
 log = logging.getLogger(__name__)
 
@@ -293,15 +293,33 @@ def _locked(out: Path):
         fh.close()  # releases the lock
 
 
-def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dict]:
-    """Run every case of ``study`` not yet finished; returns the table rows."""
+def ranks_per_case_of(study: dict, given: int | None, size: int) -> int:
+    """The ranks of each case's sub-communicator in a run of ``size`` ranks:
+    ``given`` (``--ranks-per-case``), refused if more than ``size``; else
+    the study's ``[sweep] ranks_per_case`` as far as the run has ranks,
+    min(ranks_per_case, size), so that a study written for mpirun runs
+    serially too (then each case on one rank, in the worker processes:
+    parallel and serial results agree to round-off); else 1."""
+    if given is not None:
+        if given > size:
+            raise UserError(f"--ranks-per-case {given} is more than the {size} rank(s) of this run: run under "
+                            f"mpirun -n {given} or more, or give fewer ranks per case")
+        return given
+    return min(study.get("sweep", {}).get("ranks_per_case", 1), size)
+
+
+def run(study: dict, out, workers=None, ranks_per_case=None, fields=False) -> list[dict]:
+    """Run every case of ``study`` not yet finished; returns the table rows.
+    ``workers`` (processes of a serial run) defaults to the study's
+    ``[sweep] workers``, else 2; ``ranks_per_case`` (under mpirun) to the
+    study's, as :func:`ranks_per_case_of` bounds it."""
     from mpi4py import MPI
 
     out = Path(out)
-    if ranks_per_case > MPI.COMM_WORLD.size:
-        raise UserError(f"{ranks_per_case} ranks per case (--ranks-per-case, or the study's [sweep] ranks_per_case) "
-                        f"is more than the {MPI.COMM_WORLD.size} rank(s) of this run: run under mpirun -n "
-                        f"{ranks_per_case} or more, or give fewer ranks per case")
+    settings = study.get("sweep", {})
+    workers = workers or settings.get("workers", 2)
+    asked = settings.get("ranks_per_case", 1) if ranks_per_case is None else ranks_per_case
+    ranks_per_case = ranks_per_case_of(study, ranks_per_case, MPI.COMM_WORLD.size)
     comm = MPI.COMM_WORLD
     cases = agree(comm, lambda: expand(study))  # a bad case (a data file unreadable on one rank) stops every rank
     folders = {name: case_folder(out, name) for name, _, _ in cases}
@@ -313,10 +331,13 @@ def run(study: dict, out, workers=2, ranks_per_case=1, fields=False) -> list[dic
             atomic_write_text(out / "study.json", json.dumps(study, indent=2, default=str))
             todo = [(name, d) for name, _, d in cases if not _finished(folders[name], d)]
             for name, _ in todo:  # said here, in sweep.log (a worker has no log before its run's)
-                remove_abandoned(folders[name])
+                remove_working_folders(folders[name])
             return todo
 
         todo = agree(comm, todo_list, root_only=True)
+        if ranks_per_case < asked:
+            log.info("%s: [sweep] ranks_per_case = %d, but this run has %d rank(s): each case runs on %d",
+                     study["name"], asked, comm.size, ranks_per_case)
         t0 = time.perf_counter()
         if len(todo) < len(cases):
             log.info("%s: %d of %d cases already done", study["name"], len(cases) - len(todo), len(cases))
@@ -369,8 +390,7 @@ def _run_case(name, d, out, fields):
         run_case(Case.from_dict(d), Path(out) / name, comm=MPI.COMM_SELF, fields=fields, quiet=True)
     except KeyboardInterrupt:
         # interrupted before the run could abandon its working folder (just made): it goes too
-        for stale in Path(out).glob(f".{glob.escape(name)}.running-*"):
-            shutil.rmtree(stale, ignore_errors=True)
+        remove_working_folders(Path(out) / name, abandoned_only=False)
         os._exit(128 + (errors.interrupted() or signal.SIGINT))
     except Exception as exc:
         return f"{type(exc).__name__}: {exc}"
@@ -431,10 +451,7 @@ def _run_in_processes(todo, out, workers, fields, n_cases, t0):
         _progress(done, n_cases, name, res, t0)
 
     def started(name):
-        stale = list(out.glob(f".{glob.escape(name)}.running-*"))
-        for folder in stale:
-            shutil.rmtree(folder, ignore_errors=True)
-        return bool(stale)
+        return bool(remove_working_folders(out / name, abandoned_only=False))
 
     pending = list(todo)
     while pending:

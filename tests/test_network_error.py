@@ -68,18 +68,30 @@ def _measure(test, name):
     return getattr(test.after, name) if hasattr(test.after, name) else getattr(test, name)
 
 
+#: |small-set mean − larger-set mean| per measure: (measured, tolerance).  The
+#: tolerance is 3× the measured distance, or the small set's own 95 %
+#: half-width where that is tighter (the angle: 8.6°, 2.3× measured; the
+#: stretching-dominated strain: 0.155, 2.1×).
+DISTANCE = {"aligned_fibre_angle_deg": (3.8, 8.6), "aligned_length_fraction": (0.049, 0.15),
+            "order_parameter": (0.010, 0.03), "stretching_dominated_strain": (0.075, 0.155),
+            "stress_at_max_strain_kPa": (0.0025, 0.0075)}
+
+
 def test_a_small_seed_set_brackets_a_larger_one():
     """Four 120 µm windows of the 3 mg/ml gel (seeds 1–4), simple shear to
-    50 %: every measure scatters over the seeds (standard error > 0), and
-    each stated 95 % interval contains the mean of the larger set
-    (:data:`LARGER_SET`).  Measured (seeds 1–4): aligned fibres' angle
-    48.2 ± 8.6° (n = 3: seed 1 has no fibre above 1 %), length fraction
-    0.281 ± 0.305, order parameter 0.346 ± 0.117, stretching-dominated
-    strain 0.061 ± 0.155 (n = 3), stress at 50 % 0.0111 ± 0.0123 kPa;
-    distances to the larger set's means 3.8°, 0.049, 0.010, 0.075, 0.0025,
-    i.e. 0.44, 0.16, 0.09, 0.48, 0.20 of the half-widths.  The order
-    parameter and the length fraction also lie within the larger set's
-    own intervals (0.010 of 0.056, 0.049 of 0.055).  ~8 s niced, under load."""
+    50 %: every measure scatters over the seeds (standard error > 0), each
+    stated 95 % interval contains the mean of the larger set
+    (:data:`LARGER_SET`), and the means lie as close to the larger set's as
+    measured (:data:`DISTANCE`: the half-widths of four seeds are so wide
+    that containment alone could hardly fail).  Measured (seeds 1–4):
+    aligned fibres' angle 48.2 ± 8.6° (n = 3: seed 1 has no fibre above
+    1 %), length fraction 0.281 ± 0.305, order parameter 0.346 ± 0.117,
+    stretching-dominated strain 0.061 ± 0.155 (n = 3), stress at 50 %
+    0.0111 ± 0.0123 kPa; distances to the larger set's means 3.8°, 0.049,
+    0.010, 0.075, 0.0025, i.e. 0.44, 0.16, 0.09, 0.48, 0.20 of the
+    half-widths.  The order parameter and the length fraction also lie
+    within the larger set's own intervals (0.010 of 0.056, 0.049 of 0.055).
+    ~8 s niced, under load."""
     from fibrousx.network.ensemble import Statistic
     from fibrousx.studies import networks
 
@@ -92,6 +104,7 @@ def test_a_small_seed_set_brackets_a_larger_one():
         print(f"{name}: {s.mean:.3g} ± {s.error:.3g} (n = {s.n}); larger set {mean:.3g} ± {half_width:.2g}")
         assert s.n >= 3 and s.standard_error > 0, name
         assert abs(s.mean - mean) <= s.error, name
+        assert abs(s.mean - mean) <= DISTANCE[name][1], (name, abs(s.mean - mean))
         if name in ("order_parameter", "aligned_length_fraction"):
             assert abs(s.mean - mean) <= half_width, name
 

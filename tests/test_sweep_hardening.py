@@ -30,9 +30,8 @@ def test_more_ranks_per_case_than_ranks_is_refused(tmp_path, capsys):
     assert code == 2
     if MPI.COMM_WORLD.rank == 0:
         assert capsys.readouterr().err.strip() == (
-            f"fibrousx: error: {size + 1} ranks per case (--ranks-per-case, or the study's [sweep] ranks_per_case) "
-            f"is more than the {size} rank(s) of this run: run under mpirun -n {size + 1} or more, "
-            "or give fewer ranks per case")
+            f"fibrousx: error: --ranks-per-case {size + 1} is more than the {size} rank(s) of this run: run under "
+            f"mpirun -n {size + 1} or more, or give fewer ranks per case")
     assert not (tmp_path / "out").exists()
 
 

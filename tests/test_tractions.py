@@ -1,6 +1,7 @@
-"""Cell-surface forces (fibrousx.tractions): equilibrium of the reactions,
-the Lamé sphere in closed form, the ring formulas of the axisymmetric model
-against 3D rings of points, and the same numbers on two ranks."""
+"""Cell-surface forces (fibrousx.tractions): equilibrium of the reactions
+(3D box; axisymmetric substrate), the Lamé sphere in closed form, the ring
+formulas of the axisymmetric model against 3D rings of points, and the same
+numbers on two ranks."""
 
 import math
 
@@ -72,7 +73,8 @@ def test_lame_sphere_axisymmetric():
     contractility = 4πR² σ_rr (the forces are radial), the traction is
     −σ_rr e_r node by node, the net force vanishes on the unfolded half
     (without the mirror image it would be the half's pull), and the dipole's
-    trace is Σ x · f = −R × contractility."""
+    trace is Σ x · f = −R × contractility, the dipole −(R/3) × contractility
+    times the identity (Σ x ⊗ f of radial forces over a sphere)."""
     from fibrousx.tractions import contractility, force_dipole, surface_forces
 
     p = sphere_axisymmetric()
@@ -81,13 +83,14 @@ def test_lame_sphere_axisymmetric():
     closed = 4 * math.pi * lame_sigma_rr(1.0, 5.0)
     C = contractility(sf.points, sf.forces)
     assert abs(C / closed - 1) < 3e-4, C / closed - 1  # measured 9.7e-5, tolerance 3e-4
-    assert abs(sf.total[2]) < 1e-12 * C and sf.total[:2].tolist() == [0.0, 0.0]  # measured 2e-17 of C
+    # the net force against the rings spread over 64 points each in 3D (their x, y sums cancel to round-off)
+    unfolded = rings_in_3d(sf.points, sf.forces, 64)[1].sum(axis=0)
+    assert np.abs(sf.total - unfolded).max() < 2e-14 * C  # measured 5.9e-15 of C, tolerance 2e-14
     r = radial_traction(p, sf) / -lame_sigma_rr(1.0, 5.0)
     assert np.abs(r - 1).max() < 0.03, (r.min(), r.max())  # measured 0.9945-1.0103, tolerance 3 %
     M, eigenvalues = force_dipole(sf.points, sf.forces)
-    x, f = sf.points, sf.forces
-    assert abs(np.trace(M) - (x[:, 0] @ f[:, 0] + x[:, 1] @ f[:, 1])) < 1e-14
     assert abs(np.trace(M) / -closed - 1) < 3e-4  # measured 9.7e-5 (R = 1)
+    assert np.abs(M / (-closed / 3) - np.eye(3)).max() < 4e-4  # measured 1.2e-4 (each entry), tolerance 4e-4
     assert np.ptp(eigenvalues) < 1e-4 * abs(eigenvalues).max()  # isotropic: measured 3.6e-5
     p.solver.destroy()
 
@@ -107,6 +110,25 @@ def test_lame_sphere_octant():
     assert np.linalg.norm(s["force_epicentre"]) < 1e-12 and np.linalg.norm(s["net_force"]) < 1e-12 * closed
     eig = np.array(s["force_dipole_eigenvalues"])
     assert np.abs(eig / (-closed / 3) - 1).max() < 1e-2  # measured 2.9e-3-3.2e-3, tolerance 1e-2
+    p.solver.destroy()
+
+
+def test_axisymmetric_net_force_is_the_other_boundaries_reaction():
+    """A contracting patch on a substrate (no mirror plane across the cell):
+    the patch's net force on the gel is along the axis and not zero (the
+    held vertical displacement pulls), and the clamped bottom and edge hold
+    the gel with the opposite force; the radial ring forces cancel (64
+    points per ring in 3D)."""
+    from fibrousx.tractions import contractility, surface_forces
+
+    p = problem({"type": "Substrate", "R": 1.0, "H": 2.0, "L": 5.0, "h_cell": 0.1, "growth": 0.3, "h_max": 1.0})
+    p.solve()
+    cell, held = surface_forces(p), surface_forces(p, ("bottom", "side"))
+    C = contractility(cell.points, cell.forces)
+    assert cell.total[2] > 0.05 * C  # measured F_z = 0.0049 = 0.13 C
+    assert abs(cell.total[2] + held.total[2]) < 1.5e-12 * cell.total[2]  # measured 4.9e-13, tolerance 1.5e-12
+    unfolded = rings_in_3d(cell.points, cell.forces, 64)[1].sum(axis=0)
+    assert np.abs(unfolded - cell.total).max() < 1e-14 * C  # measured 5e-17 of C (x, y round-off)
     p.solver.destroy()
 
 

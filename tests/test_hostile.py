@@ -1,0 +1,66 @@
+"""A hostile new user of `fibrousx run`, `sample`, `sweep` and `network`
+(session 6): each test is a finding of that round, made to fail on the code
+before its fix, or a decision of the review (a study's ranks per case in a
+serial run; one clean-up of working folders)."""
+
+import os
+import socket
+import subprocess
+import sys
+
+import pytest
+from test_failures import base, case_dict, cli, write_case
+
+from fibrousx import sweep
+from fibrousx.run import remove_working_folders
+
+
+def test_working_folders_are_removed_by_one_function(tmp_path):
+    """`.NAME.running-<pid>@<host>-…` folders: by default only those of a
+    dead process on this host go (said in the log); ``abandoned_only=False``
+    (a sweep's worker that ended) removes all of the case's, and nothing of
+    another case whose name starts alike."""
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    host = socket.gethostname()
+    out = tmp_path / "c"
+    folders = {kind: tmp_path / f".c.running-{pid}@{where}-x1" for kind, pid, where in (
+        ("dead", int(dead.stdout), host), ("alive", os.getpid(), host), ("elsewhere", int(dead.stdout), "other"))}
+    other_case = tmp_path / f".c2.running-{int(dead.stdout)}@{host}-x1"
+    for folder in (*folders.values(), other_case):
+        folder.mkdir()
+    assert remove_working_folders(out) == [folders["dead"]]
+    assert folders["alive"].exists() and folders["elsewhere"].exists() and other_case.exists()
+    assert sorted(remove_working_folders(out, abandoned_only=False)) == sorted([folders["alive"],
+                                                                               folders["elsewhere"]])
+    assert other_case.exists()
+
+
+def test_a_studys_ranks_per_case_runs_serially_on_one_rank(tmp_path):
+    """A study written for mpirun (`[sweep] ranks_per_case = 2`) was refused
+    in a serial run, where its cases run in worker processes anyway; now each
+    case runs on the one rank the run has, and sweep.log says so (serial and
+    parallel results agree to round-off: tests/test_mpi.py)."""
+    study = {"name": "s", "base": base(), "cases": [{"name": "c"}], "sweep": {"ranks_per_case": 2}}
+    rows = sweep.run(study, tmp_path / "out", workers=1)
+    assert [r["status"] for r in rows] == ["converged"]
+    assert ("s: [sweep] ranks_per_case = 2, but this run has 1 rank(s): each case runs on 1"
+            in (tmp_path / "out" / "sweep.log").read_text())
+    assert sweep.ranks_per_case_of(study, None, 4) == 2 and sweep.ranks_per_case_of(study, 3, 4) == 3
+    with pytest.raises(sweep.UserError, match="--ranks-per-case 3 is more than the 1 rank"):
+        sweep.ranks_per_case_of(study, 3, 1)
+
+
+def test_sample_writes_into_a_folder_it_makes(tmp_path):
+    """`fibrousx sample RUN --out new/folder/s.csv` sampled, then stopped with
+    an internal error (FileNotFoundError, exit 3); now the folder is made and
+    the file written whole (atomically)."""
+    case = write_case(tmp_path / "c.toml", case_dict("c"))
+    assert cli("run", case, "--out", tmp_path / "run").returncode == 0
+    (tmp_path / "p.csv").write_text("x,y,z\n2,0,0\n0,0,2\n0,0,0\n")
+    p = cli("sample", tmp_path / "run", "--points", tmp_path / "p.csv", "--out", tmp_path / "new" / "folder" / "s.csv")
+    assert p.returncode == 0, p.stderr
+    rows = (tmp_path / "new" / "folder" / "s.csv").read_text().splitlines()
+    assert rows[0] == "x,y,z,ux,uy,uz" and len(rows) == 4 and rows[3].endswith("nan,nan,nan")  # the centre: in the cell
+    ux = float(rows[1].split(",")[3])
+    assert -0.2 < ux < 0  # the gel at 2R follows the contracting cell (u0 = -0.2 R at R)
+    assert [f.name for f in (tmp_path / "new" / "folder").iterdir()] == ["s.csv"]
