@@ -10,10 +10,12 @@ that holds the traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -186,7 +188,10 @@ def cmd_sample(args):
         w = csv.writer(text)
         w.writerow(["x", "y", "z", "ux", "uy", "uz"])
         w.writerows([[f"{v:.10g}" for v in row] for row in np.hstack([points, values])])
-        atomic_write_text(out, text.getvalue())
+        try:
+            atomic_write_text(out, text.getvalue())
+        except OSError as exc:
+            raise errors.cannot_write(exc, out) or exc from None
     if len(sampler.outside):
         log.warning("%d of %d points lie outside the mesh (inside the cell or outside the gel): nan in %s",
                     len(sampler.outside), len(points), out)
@@ -260,6 +265,29 @@ def _network_section(args):
     return BeamSection(E=args.E, r=args.radius, nu=args.nu)
 
 
+@contextlib.contextmanager
+def _staged(out: Path):
+    """A working folder (:func:`fibrousx.run.working_folder`) whose files
+    replace those of the same names in ``out`` when the block ends; if it
+    does not end (an interrupt, a failed solve) ``out`` stays as it was, not
+    one test's new curve beside another's old one.  Other files of ``out``
+    stay (``network load`` writes beside its network file)."""
+    from fibrousx.run import working_folder, writing
+
+    work = working_folder(out)
+    try:
+        with writing(work, out):
+            yield work
+            out.mkdir(parents=True, exist_ok=True)
+            for item in sorted(work.iterdir()):
+                target = out / item.name
+                if target.is_dir() and not target.is_symlink():
+                    shutil.rmtree(target)  # a VTX folder of an earlier run
+                os.replace(item, target)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def _one_process(action):
     from mpi4py import MPI
 
@@ -277,19 +305,21 @@ def cmd_network_generate(args):
     conc = Concentration(rho_c=args.concentration, r=args.radius) if args.fibres is None else None
     net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
                                seed=args.seed)
-    out.mkdir(parents=True, exist_ok=True)
-    io.save(net, out / "network.json")
-    plotting.network(out / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
-                     window=(net.width, net.height))
+    with _staged(out) as work:
+        io.save(net, work / "network.json")
+        plotting.network(work / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
+                         window=(net.width, net.height))
     print(json.dumps(net.info, indent=1))
     if conc is not None:
         print(f"mesh size {conc.mesh_size:.3g} µm, layer thickness {conc.thickness:.3g} µm")
     print(f"wrote {out / 'network.json'} and {out / 'network.png'}")
 
 
-def _network_tests(args, modes):
-    """The window tests ``modes`` of ``network load`` and ``network fit``:
-    (the layer thickness, µm, the output folder, each mode's curve)."""
+def _network_tests(args, modes, then=None):
+    """The window tests ``modes`` of ``network load`` and ``network fit``,
+    then ``then(thickness, curves, work)`` (the layer thickness, µm, each
+    mode's curve, the working folder), all written to ``--out`` only when
+    every test has ended (:func:`_staged`)."""
     from fibrousx.network import defaults, io, loading
     from fibrousx.solver import ConvergenceError
 
@@ -303,12 +333,13 @@ def _network_tests(args, modes):
     section = _network_section(args)
     tests = {mode: loading.TESTS[mode](strain=args.strain, thickness=thickness, clamped=args.clamped)
              for mode in modes}
-    out.mkdir(parents=True, exist_ok=True)
-    try:
-        curves = {mode: _network_test(net, section, test, args, out) for mode, test in tests.items()}
-    except ConvergenceError as exc:
-        raise SystemExit(f"fibrousx network {args.action}: {exc}") from None
-    return thickness, out, curves
+    with _staged(out) as work:
+        try:
+            curves = {mode: _network_test(net, section, test, args, work, out) for mode, test in tests.items()}
+        except ConvergenceError as exc:
+            raise SystemExit(f"fibrousx network {args.action}: {exc} (nothing written to {out})") from None
+        if then:
+            then(thickness, curves, work)
 
 
 def cmd_network_load(args):
@@ -319,17 +350,20 @@ def cmd_network_fit(args):
     from fibrousx.network.experiment import fit_continuum
     from fibrousx.results import write_json
 
-    thickness, out, curves = _network_tests(args, ("uniaxial", "shear"))
-    result = fit_continuum(curves["uniaxial"], curves["shear"])
-    print(result.summary())
-    write_json(out / "fit.json", {"values": result.values, "errors": result.errors, "rms": result.rms,
-                                  "network": str(args.network), "thickness_um": thickness})
-    print(f"wrote {out / 'fit.json'}")
+    def fit(thickness, curves, work):
+        result = fit_continuum(curves["uniaxial"], curves["shear"])
+        print(result.summary())
+        write_json(work / "fit.json", {"values": result.values, "errors": result.errors, "rms": result.rms,
+                                       "network": str(args.network), "thickness_um": thickness})
+        print(f"wrote {Path(args.out) / 'fit.json'}")
+
+    _network_tests(args, ("uniaxial", "shear"), then=fit)
 
 
-def _network_test(net, section, test, args, out):
+def _network_test(net, section, test, args, work, out):
     """One window test: the curve (CSV), results and parameters (JSON),
-    ParaView fields (VTX) and the deformed network (PNG)."""
+    ParaView fields (VTX) and the deformed network (PNG), written into
+    ``work`` (bound for ``out``)."""
     from fibrousx import plotting
     from fibrousx.fit import write_csv
     from fibrousx.network import experiment, measures
@@ -338,12 +372,12 @@ def _network_test(net, section, test, args, out):
     mode = test.mode
     model, res = experiment.load_test(net, section, test, element_size=args.element_size,
                                       log=None if args.quiet else print)
-    write_csv(out / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
-    experiment.write_fields(model, out, mode)
-    write_json(out / f"{mode}.json", {"network": str(args.network), "network_info": net.info,
-                                      "fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
-                                      "element_size": model.element_size, **res})
-    plotting.network(out / f"{mode}.png", model.cell_points(), red=measures.aligned(model.axial_strain()),
+    write_csv(work / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
+    experiment.write_fields(model, work, mode)
+    write_json(work / f"{mode}.json", {"network": str(args.network), "network_info": net.info,
+                                       "fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
+                                       "element_size": model.element_size, **res})
+    plotting.network(work / f"{mode}.png", model.cell_points(), red=measures.aligned(model.axial_strain()),
                      histogram=(res["after"]["histogram_deg"], res["after"]["histogram_density"]),
                      title=f"{mode} {args.strain:g} (red: axial strain > 1 %)")
     print(f"{mode}: {res['elements']} elements, {res['dofs']} DOFs, {res['newton_iterations']} Newton iterations, "

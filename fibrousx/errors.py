@@ -10,6 +10,8 @@ traceback in the run's log.
 
 from __future__ import annotations
 
+import errno
+
 EXIT_FAILED = 1
 EXIT_USER = 2
 EXIT_INTERNAL = 3
@@ -18,6 +20,20 @@ EXIT_INTERNAL = 3
 class UserError(ValueError):
     """Bad input or an impossible request; its message is one sentence that
     names the offending key, file or value."""
+
+
+#: OSError numbers that say an output folder cannot take a command's files:
+#: a full disk or quota, a read-only file system, no permission
+UNWRITABLE = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM)
+
+
+def cannot_write(exc: OSError, out) -> UserError | None:
+    """The sentence for an ``exc`` of :data:`UNWRITABLE` (None for another
+    OSError, a bug's): the output ``out`` cannot be written."""
+    if exc.errno not in UNWRITABLE:
+        return None
+    return UserError(f"cannot write to {out}: {exc.strerror} (nothing written there; free some space or "
+                     "give another --out)")
 
 
 _received: list[int] = []

@@ -154,6 +154,13 @@ def prepare(out: Path, files=RUN_FILES) -> Path:
         raise UserError(f"output folder {out} holds files that are not a fibrousx run's "
                         f"({', '.join(foreign[:3])}{', …' if len(foreign) > 3 else ''}); a run replaces its "
                         "folder whole: move them, or give a new or empty folder, or an earlier run's")
+    return working_folder(out)
+
+
+def working_folder(out: Path) -> Path:
+    """A new hidden working folder beside ``out``,
+    ``.<name>.running-<pid>@<host>-…``, its parent made and the working
+    folders that dead runs of ``out`` left removed (:func:`remove_working_folders`)."""
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         remove_working_folders(out)
@@ -292,6 +299,33 @@ def _per(value, R):
     return censored(value["value"] / R, value["bound"]) if is_censored(value) else value / R
 
 
+@contextlib.contextmanager
+def writing(work: Path, out: Path, comm=MPI.COMM_WORLD):
+    """Writes into the working folder ``work`` bound for ``out``: one that
+    the folder cannot take (:data:`fibrousx.errors.UNWRITABLE`: a full disk,
+    a read-only file system) removes ``work`` and is a :class:`UserError`
+    naming ``out``, which stays as it was."""
+    try:
+        yield
+    except OSError as exc:
+        error = errors.cannot_write(exc, out)
+        if error is None:
+            raise
+        if comm.rank == 0:
+            shutil.rmtree(work, ignore_errors=True)
+        raise error from None
+
+
+def check_room(folder: Path, nbytes: int):
+    """Refuse (:class:`UserError`) to write ``nbytes`` into ``folder`` on a
+    file system with less free space: ADIOS2 (the VTX files) aborts the
+    process when a disk fills under it, so its files are checked first."""
+    free = shutil.disk_usage(folder).free
+    if free < nbytes:
+        raise UserError(f"cannot write to {folder.parent}: {free} bytes free, the ParaView files need about "
+                        f"{nbytes} (free some space, give another --out, or --no-fields)")
+
+
 def write_fields(problem, out: Path, lambda_c):
     """VTX files: the displacement and per-cell fibre fields, in the user's units."""
     import dolfinx
@@ -330,6 +364,10 @@ def write_fields(problem, out: Path, lambda_c):
     u.x.array[:] *= problem.units.length
     x = mesh.geometry.x
     reference = x.copy()
+    # twice the arrays (coordinates, connectivity and values in each of the two files) and 1 MiB of metadata
+    arrays = 2 * x.size + mesh.geometry.dofmap.size + u.x.array.size + sum(f.x.array.size for f in functions)
+    need = 2 * 8 * mesh.comm.allreduce(arrays) + 2**20
+    agree(mesh.comm, lambda: check_room(out, need), root_only=True)
     x *= problem.units.length  # the mesh in the user's unit while writing
     try:
         with dolfinx.io.VTXWriter(mesh.comm, str(out / "displacement.bp"), [u], engine="BP4") as w:
@@ -379,8 +417,9 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
         results["newton_iterations"] = sum(s["iterations"] for s in results["steps"])
 
         def store():
-            write_json(work / "results.json", results)
-            install(work, out, results["status"] == "converged")
+            with writing(work, out, comm):
+                write_json(work / "results.json", results)
+                install(work, out, results["status"] == "converged")
 
         agree(comm, store, root_only=True)
 
@@ -414,8 +453,9 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
             if case.error_estimate:
                 results["error_estimate"] = error_estimate.estimate(case, problem, results["measures"], measure)
             if fields:
-                write_fields(problem, work, case.lambda_c)
-                solutions.save(problem, work / "solution.npz")
+                with writing(work, out, comm):
+                    write_fields(problem, work, case.lambda_c)
+                    solutions.save(problem, work / "solution.npz")
             if on_converged:
                 agree(comm, lambda: on_converged(problem, results))
             results["status"] = "converged"

@@ -64,3 +64,75 @@ def test_sample_writes_into_a_folder_it_makes(tmp_path):
     ux = float(rows[1].split(",")[3])
     assert -0.2 < ux < 0  # the gel at 2R follows the contracting cell (u0 = -0.2 R at R)
     assert [f.name for f in (tmp_path / "new" / "folder").iterdir()] == ["s.csv"]
+
+
+def _hidden(folder):
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+def test_a_full_disk_is_one_sentence_and_leaves_the_folder_as_it_was(tmp_path, monkeypatch):
+    """On a full disk `fibrousx run` ended with an internal error (exit 3,
+    results.json unwritable: OSError ENOSPC) and left its working folder, or,
+    writing the ParaView files, ADIOS2 aborted the process (SIGABRT, exit 134;
+    seen on a 40 kB tmpfs).  Now both are a UserError naming the folder, the
+    working folder goes and an earlier run's results stay; the VTX files are
+    checked against the free space before ADIOS2 writes them."""
+    import errno
+    import json
+    import types
+
+    import fibrousx.run
+    from fibrousx.case import Case
+    from fibrousx.errors import UserError
+
+    case = Case.from_dict(case_dict("c"))
+    out = tmp_path / "out"
+    fibrousx.run.run(case, out, fields=False, quiet=True)
+    before = (out / "results.json").read_text()
+    assert json.loads(before)["status"] == "converged"
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    with monkeypatch.context() as m:
+        m.setattr(fibrousx.run, "write_json", full)
+        with pytest.raises(UserError, match=f"cannot write to {out}: No space left on device"):
+            fibrousx.run.run(case, out, fields=False, quiet=True)
+    assert (out / "results.json").read_text() == before and _hidden(tmp_path) == []
+    with monkeypatch.context() as m:  # the disk has 1 kB left: refused before ADIOS2 writes
+        m.setattr(fibrousx.run.shutil, "disk_usage", lambda path: types.SimpleNamespace(free=1000))
+        with pytest.raises(UserError, match=r"cannot write to .*: 1000 bytes free, the ParaView files need about"):
+            fibrousx.run.run(case, out, quiet=True)
+    assert (out / "results.json").read_text() == before and _hidden(tmp_path) == []
+    assert sorted(p.name for p in out.iterdir()) == ["results.json", "run.log"]
+
+
+def test_an_interrupted_network_fit_leaves_its_folder_as_it_was(tmp_path, monkeypatch):
+    """`fibrousx network fit` wrote each test's files into --out as it went:
+    interrupted in the shear test, --out held this run's uniaxial curve
+    beside an earlier run's shear curve and fit.json.  Now the files go to a
+    working folder that replaces them only when every test has ended; the
+    network file beside them stays."""
+    from fibrousx import cli
+    from fibrousx.network import graph, io
+    from fibrousx.network.sizing import Concentration
+
+    out = tmp_path / "net"
+    out.mkdir()
+    net = graph.random_network(120.0, 150.0, concentration=Concentration(rho_c=3.0, r=0.25), seed=2)
+    io.save(net, out / "network.json")
+    (out / "shear.csv").write_text("earlier\n")
+    calls = []
+
+    def test_then_interrupt(net, section, test, args, folder, *rest):
+        calls.append(test.mode)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        (folder / f"{test.mode}.csv").write_text("new\n")
+        return {}
+
+    monkeypatch.setattr(cli, "_network_test", test_then_interrupt)
+    assert cli.main(["network", "fit", str(out / "network.json"), "--out", str(out)]) == 130
+    assert calls == ["uniaxial", "shear"]
+    assert sorted(p.name for p in out.iterdir()) == ["network.json", "shear.csv"]
+    assert (out / "shear.csv").read_text() == "earlier\n" and _hidden(tmp_path) == []
