@@ -527,7 +527,7 @@ def _network_parsers(sub):
         if action == "load":
             a.add_argument("--test", choices=("shear", "uniaxial"), default="shear",
                            help="simple shear or uniaxial tension (default shear)")
-        a.add_argument("--strain", type=_number(), default=defaults.STRAIN,
+        a.add_argument("--strain", type=_number(lo=0, hi=2, lo_open=True), default=defaults.STRAIN,
                        help=f"largest strain, in (0, 2] (default {defaults.STRAIN:g})")
         a.add_argument("--clamped", action="store_true", help="clamp the fibre ends' rotations at the grips")
         a.add_argument("--thickness", type=POSITIVE,

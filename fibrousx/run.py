@@ -364,9 +364,10 @@ def write_fields(problem, out: Path, lambda_c):
     u.x.array[:] *= problem.units.length
     x = mesh.geometry.x
     reference = x.copy()
-    # twice the arrays (coordinates, connectivity and values in each of the two files) and 1 MiB of metadata
+    # twice the arrays (coordinates, connectivity and values in each of the two files) and 128 kB for metadata
+    # (a 120-cell P1 case: 48 kB of arrays by this count, its two files 48 kB)
     arrays = 2 * x.size + mesh.geometry.dofmap.size + u.x.array.size + sum(f.x.array.size for f in functions)
-    need = 2 * 8 * mesh.comm.allreduce(arrays) + 2**20
+    need = 2 * 8 * mesh.comm.allreduce(arrays) + 2**17
     agree(mesh.comm, lambda: check_room(out, need), root_only=True)
     x *= problem.units.length  # the mesh in the user's unit while writing
     try:

@@ -316,12 +316,12 @@ def run(study: dict, out, workers=None, ranks_per_case=None, fields=False) -> li
     from mpi4py import MPI
 
     out = Path(out)
-    settings = study.get("sweep", {})
-    workers = workers or settings.get("workers", 2)
-    asked = settings.get("ranks_per_case", 1) if ranks_per_case is None else ranks_per_case
-    ranks_per_case = ranks_per_case_of(study, ranks_per_case, MPI.COMM_WORLD.size)
     comm = MPI.COMM_WORLD
     cases = agree(comm, lambda: expand(study))  # a bad case (a data file unreadable on one rank) stops every rank
+    settings = study.get("sweep", {})  # checked by expand
+    workers = workers or settings.get("workers", 2)
+    asked = settings.get("ranks_per_case", 1) if ranks_per_case is None else ranks_per_case
+    ranks_per_case = ranks_per_case_of(study, ranks_per_case, comm.size)
     folders = {name: case_folder(out, name) for name, _, _ in cases}
     with contextlib.ExitStack() as stack:
         agree(comm, lambda: stack.enter_context(_locked(out)), root_only=True)
