@@ -335,11 +335,13 @@ def _network_tests(args, modes, then=None):
              for mode in modes}
     with _staged(out) as work:
         try:
-            curves = {mode: _network_test(net, section, test, args, work, out) for mode, test in tests.items()}
+            curves = {mode: _network_test(net, section, test, args, work) for mode, test in tests.items()}
         except ConvergenceError as exc:
             raise SystemExit(f"fibrousx network {args.action}: {exc} (nothing written to {out})") from None
         if then:
             then(thickness, curves, work)
+    for mode in modes:
+        print(f"wrote {out / (mode + '.csv')}, .json, .png, _displacement.bp, _fibres.bp")
 
 
 def cmd_network_load(args):
@@ -360,10 +362,10 @@ def cmd_network_fit(args):
     _network_tests(args, ("uniaxial", "shear"), then=fit)
 
 
-def _network_test(net, section, test, args, work, out):
+def _network_test(net, section, test, args, work):
     """One window test: the curve (CSV), results and parameters (JSON),
     ParaView fields (VTX) and the deformed network (PNG), written into
-    ``work`` (bound for ``out``)."""
+    ``work``."""
     from fibrousx import plotting
     from fibrousx.fit import write_csv
     from fibrousx.network import experiment, measures
@@ -381,7 +383,7 @@ def _network_test(net, section, test, args, work, out):
                      histogram=(res["after"]["histogram_deg"], res["after"]["histogram_density"]),
                      title=f"{mode} {args.strain:g} (red: axial strain > 1 %)")
     print(f"{mode}: {res['elements']} elements, {res['dofs']} DOFs, {res['newton_iterations']} Newton iterations, "
-          f"{res['seconds']:.1f} s; wrote {out / (mode + '.csv')}, .json, .png, _displacement.bp, _fibres.bp")
+          f"{res['seconds']:.1f} s")
     return res
 
 
