@@ -50,6 +50,18 @@ def test_a_studys_ranks_per_case_runs_serially_on_one_rank(tmp_path):
         sweep.ranks_per_case_of(study, 3, 1)
 
 
+def test_a_studys_ranks_per_case_is_checked_before_it_is_used(tmp_path):
+    """`[sweep] ranks_per_case = "x"` was compared with the run's rank count
+    before the study was checked: TypeError, exit 3; now the study's check
+    names it, before anything is written."""
+    from fibrousx.case import CaseError
+
+    study = {"name": "s", "base": base(), "cases": [{"name": "c"}], "sweep": {"ranks_per_case": "x"}}
+    with pytest.raises(CaseError, match=r"\[sweep\] ranks_per_case = 'x': must be an integer"):
+        sweep.run(study, tmp_path / "out", workers=1)
+    assert not (tmp_path / "out").exists()
+
+
 def test_sample_writes_into_a_folder_it_makes(tmp_path):
     """`fibrousx sample RUN --out new/folder/s.csv` sampled, then stopped with
     an internal error (FileNotFoundError, exit 3); now the folder is made and
