@@ -148,3 +148,15 @@ def test_an_interrupted_network_fit_leaves_its_folder_as_it_was(tmp_path, monkey
     assert calls == ["uniaxial", "shear"]
     assert sorted(p.name for p in out.iterdir()) == ["network.json", "shear.csv"]
     assert (out / "shear.csv").read_text() == "earlier\n" and _hidden(tmp_path) == []
+
+
+def test_network_strain_out_of_range_names_the_option(tmp_path, capsys):
+    """`fibrousx network load NET --strain 5` said "shear test: strain = 5.0"
+    (after reading the network); the parser now names --strain and its range."""
+    from fibrousx.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["network", "load", str(tmp_path / "none.json"), "--strain", "5"])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip() == ("fibrousx network load: error: argument --strain: 5: must be a finite "
+                                                "number in (0, 2] (see fibrousx network load --help)")
