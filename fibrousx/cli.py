@@ -10,10 +10,12 @@ that holds the traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -163,11 +165,13 @@ def cmd_sample(args):
     (x, y, z in the run's length unit); points outside the mesh (inside the
     cell, outside the gel) are written as nan and counted."""
     import csv
+    import io
 
     import numpy as np
 
     from fibrousx import solutions
     from fibrousx.inverse.beads import read_points
+    from fibrousx.results import atomic_write_text
     from fibrousx.sampling import Sampler, SymmetryMap
 
     out = validation.output_path("--out", args.out, folder=False)
@@ -179,11 +183,15 @@ def cmd_sample(args):
     values[sampler.outside] = np.nan
     from mpi4py import MPI
 
-    if MPI.COMM_WORLD.rank == 0:
-        with Path(out).open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["x", "y", "z", "ux", "uy", "uz"])
-            w.writerows([[f"{v:.10g}" for v in row] for row in np.hstack([points, values])])
+    if MPI.COMM_WORLD.rank == 0:  # whole or not at all, its folder made (an interrupt leaves no half file)
+        text = io.StringIO(newline="")
+        w = csv.writer(text)
+        w.writerow(["x", "y", "z", "ux", "uy", "uz"])
+        w.writerows([[f"{v:.10g}" for v in row] for row in np.hstack([points, values])])
+        try:
+            atomic_write_text(out, text.getvalue())
+        except OSError as exc:
+            raise errors.cannot_write(exc, out) or exc from None
     if len(sampler.outside):
         log.warning("%d of %d points lie outside the mesh (inside the cell or outside the gel): nan in %s",
                     len(sampler.outside), len(points), out)
@@ -213,10 +221,8 @@ def cmd_sweep(args):
 
     study = read_on_every_rank(args.study, lambda: sweep.load(args.study, quick=args.quick),
                                 lambda d: json.dumps(d, sort_keys=True, default=str))
-    settings = study.get("sweep", {})
     out = Path(args.out) if args.out else case_folder("output", study["name"])
-    rows = sweep.run(study, out, workers=args.workers or settings.get("workers", 2),
-                     ranks_per_case=args.ranks_per_case or settings.get("ranks_per_case", 1), fields=args.fields)
+    rows = sweep.run(study, out, workers=args.workers, ranks_per_case=args.ranks_per_case, fields=args.fields)
     failed = [r["case"] for r in rows if r["status"] != "converged"]
     log.info("%d of %d cases converged; wrote %s", len(rows) - len(failed), len(rows), out / "table.csv")
     bugs = [name for name in failed if "traceback" in (read_status(out / name) or {})]
@@ -259,6 +265,29 @@ def _network_section(args):
     return BeamSection(E=args.E, r=args.radius, nu=args.nu)
 
 
+@contextlib.contextmanager
+def _staged(out: Path):
+    """A working folder (:func:`fibrousx.run.working_folder`) whose files
+    replace those of the same names in ``out`` when the block ends; if it
+    does not end (an interrupt, a failed solve) ``out`` stays as it was, not
+    one test's new curve beside another's old one.  Other files of ``out``
+    stay (``network load`` writes beside its network file)."""
+    from fibrousx.run import working_folder, writing
+
+    work = working_folder(out)
+    try:
+        with writing(work, out):
+            yield work
+            out.mkdir(parents=True, exist_ok=True)
+            for item in sorted(work.iterdir()):
+                target = out / item.name
+                if target.is_dir() and not target.is_symlink():
+                    shutil.rmtree(target)  # a VTX folder of an earlier run
+                os.replace(item, target)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def _one_process(action):
     from mpi4py import MPI
 
@@ -276,19 +305,21 @@ def cmd_network_generate(args):
     conc = Concentration(rho_c=args.concentration, r=args.radius) if args.fibres is None else None
     net = graph.random_network(args.window, args.fibre_length, n_fibres=args.fibres, concentration=conc,
                                seed=args.seed)
-    out.mkdir(parents=True, exist_ok=True)
-    io.save(net, out / "network.json")
-    plotting.network(out / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
-                     window=(net.width, net.height))
+    with _staged(out) as work:
+        io.save(net, work / "network.json")
+        plotting.network(work / "network.png", net.nodes[net.edges], title=f"{len(net.edges)} segments",
+                         window=(net.width, net.height))
     print(json.dumps(net.info, indent=1))
     if conc is not None:
         print(f"mesh size {conc.mesh_size:.3g} µm, layer thickness {conc.thickness:.3g} µm")
     print(f"wrote {out / 'network.json'} and {out / 'network.png'}")
 
 
-def _network_tests(args, modes):
-    """The window tests ``modes`` of ``network load`` and ``network fit``:
-    (the layer thickness, µm, the output folder, each mode's curve)."""
+def _network_tests(args, modes, then=None):
+    """The window tests ``modes`` of ``network load`` and ``network fit``,
+    then ``then(thickness, curves, work)`` (the layer thickness, µm, each
+    mode's curve, the working folder), all written to ``--out`` only when
+    every test has ended (:func:`_staged`)."""
     from fibrousx.network import defaults, io, loading
     from fibrousx.solver import ConvergenceError
 
@@ -302,12 +333,15 @@ def _network_tests(args, modes):
     section = _network_section(args)
     tests = {mode: loading.TESTS[mode](strain=args.strain, thickness=thickness, clamped=args.clamped)
              for mode in modes}
-    out.mkdir(parents=True, exist_ok=True)
-    try:
-        curves = {mode: _network_test(net, section, test, args, out) for mode, test in tests.items()}
-    except ConvergenceError as exc:
-        raise SystemExit(f"fibrousx network {args.action}: {exc}") from None
-    return thickness, out, curves
+    with _staged(out) as work:
+        try:
+            curves = {mode: _network_test(net, section, test, args, work) for mode, test in tests.items()}
+        except ConvergenceError as exc:
+            raise SystemExit(f"fibrousx network {args.action}: {exc} (nothing written to {out})") from None
+        if then:
+            then(thickness, curves, work)
+    for mode in modes:
+        print(f"wrote {out / (mode + '.csv')}, .json, .png, _displacement.bp, _fibres.bp")
 
 
 def cmd_network_load(args):
@@ -318,17 +352,20 @@ def cmd_network_fit(args):
     from fibrousx.network.experiment import fit_continuum
     from fibrousx.results import write_json
 
-    thickness, out, curves = _network_tests(args, ("uniaxial", "shear"))
-    result = fit_continuum(curves["uniaxial"], curves["shear"])
-    print(result.summary())
-    write_json(out / "fit.json", {"values": result.values, "errors": result.errors, "rms": result.rms,
-                                  "network": str(args.network), "thickness_um": thickness})
-    print(f"wrote {out / 'fit.json'}")
+    def fit(thickness, curves, work):
+        result = fit_continuum(curves["uniaxial"], curves["shear"])
+        print(result.summary())
+        write_json(work / "fit.json", {"values": result.values, "errors": result.errors, "rms": result.rms,
+                                       "network": str(args.network), "thickness_um": thickness})
+        print(f"wrote {Path(args.out) / 'fit.json'}")
+
+    _network_tests(args, ("uniaxial", "shear"), then=fit)
 
 
-def _network_test(net, section, test, args, out):
+def _network_test(net, section, test, args, work):
     """One window test: the curve (CSV), results and parameters (JSON),
-    ParaView fields (VTX) and the deformed network (PNG)."""
+    ParaView fields (VTX) and the deformed network (PNG), written into
+    ``work``."""
     from fibrousx import plotting
     from fibrousx.fit import write_csv
     from fibrousx.network import experiment, measures
@@ -337,16 +374,16 @@ def _network_test(net, section, test, args, out):
     mode = test.mode
     model, res = experiment.load_test(net, section, test, element_size=args.element_size,
                                       log=None if args.quiet else print)
-    write_csv(out / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
-    experiment.write_fields(model, out, mode)
-    write_json(out / f"{mode}.json", {"network": str(args.network), "network_info": net.info,
-                                      "fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
-                                      "element_size": model.element_size, **res})
-    plotting.network(out / f"{mode}.png", model.cell_points(), red=measures.aligned(model.axial_strain()),
+    write_csv(work / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
+    experiment.write_fields(model, work, mode)
+    write_json(work / f"{mode}.json", {"network": str(args.network), "network_info": net.info,
+                                       "fibre": {"E": args.E, "r": args.radius, "nu": args.nu},
+                                       "element_size": model.element_size, **res})
+    plotting.network(work / f"{mode}.png", model.cell_points(), red=measures.aligned(model.axial_strain()),
                      histogram=(res["after"]["histogram_deg"], res["after"]["histogram_density"]),
                      title=f"{mode} {args.strain:g} (red: axial strain > 1 %)")
     print(f"{mode}: {res['elements']} elements, {res['dofs']} DOFs, {res['newton_iterations']} Newton iterations, "
-          f"{res['seconds']:.1f} s; wrote {out / (mode + '.csv')}, .json, .png, _displacement.bp, _fibres.bp")
+          f"{res['seconds']:.1f} s")
     return res
 
 
@@ -430,7 +467,8 @@ def build_parser():
                    help="concurrent cases on this machine (default the study's [sweep] workers, else 2)")
     w.add_argument("--ranks-per-case", type=COUNT,
                    help="under mpirun: ranks of each case's sub-communicator, at most the mpirun's "
-                        "(default the study's [sweep] ranks_per_case, else 1)")
+                        "(default the study's [sweep] ranks_per_case, up to the mpirun's ranks "
+                        "(serially: 1), else 1)")
     w.add_argument("--fields", action="store_true", help="also write each case's ParaView files")
     w.add_argument("--quick", action="store_true", help="apply the study's [quick] overrides")
     w.set_defaults(func=cmd_sweep)
@@ -491,7 +529,7 @@ def _network_parsers(sub):
         if action == "load":
             a.add_argument("--test", choices=("shear", "uniaxial"), default="shear",
                            help="simple shear or uniaxial tension (default shear)")
-        a.add_argument("--strain", type=_number(), default=defaults.STRAIN,
+        a.add_argument("--strain", type=_number(lo=0, hi=2, lo_open=True), default=defaults.STRAIN,
                        help=f"largest strain, in (0, 2] (default {defaults.STRAIN:g})")
         a.add_argument("--clamped", action="store_true", help="clamp the fibre ends' rotations at the grips")
         a.add_argument("--thickness", type=POSITIVE,
