@@ -161,7 +161,7 @@ def test_a_real_family_of_a_sphere_gives_the_order_of_u_at_3R(tmp_path):
     """A sphere contracting by 10 % in a fibrous matrix (λc = 1.02, χ = 50,
     m = 30), box L = 10R with rollers, P2; the family h_cell, growth, h_max
     = (0.1, 0.2, 2) × (1, √2, 2) through the studies' runner
-    (:func:`fibrousx.studies.mesh_family`); u/u0 at 3R on the profile.
+    (:func:`fibrousx.studies.mesh_families`); u/u0 at 3R on the profile.
     Measured: values 0.510543, 0.510721, 0.511008 (fine to coarse), observed
     order 1.38 (asserted in [1.1, 1.7]: below P2's 3 for u, the fibres'
     switch at λc = 1.02 is a kink the coarse meshes do not resolve),
@@ -180,9 +180,10 @@ def test_a_real_family_of_a_sphere_gives_the_order_of_u_at_3R(tmp_path):
         prof = s.measures["profile_r"]
         return {"u": float(np.interp(3.0, prof["X_over_R"], prof["u_over_u0"]))}
 
-    rec = studies.mesh_family(finest, tmp_path / "family", u_at_3R, band=(1.0, 4.0))["u"]
+    rec = studies.mesh_families({"sphere": finest}, tmp_path / "family", u_at_3R, band=(1.0, 4.0))["sphere"]["u"]
     print(rec)
-    assert (tmp_path / "family" / "sphere" / "x2" / "results.json").exists()
+    member = studies.member_key(gc.scaled_case(d, 2.0))
+    assert (tmp_path / "family" / member / "results.json").exists()
     assert rec.asymptotic and 1.1 < rec.order < 1.7  # measured 1.38
     assert rec.error < 1e-3  # measured 3.6e-4
     assert rec.values[0] < rec.values[1] < rec.values[2] and rec.extrapolated < rec.value  # monotone, from above

@@ -77,51 +77,117 @@ def cases(study: dict) -> list[tuple[str, str, dict, dict]]:
 
 
 def solve(study: dict, out, extract: Callable | None = None, select: Callable[[dict], bool] | None = None,
-          fields=False) -> dict[str, Solved]:
+          fields=False, measures: Callable | None = None) -> dict[str, Solved]:
     """Run the cases of ``study`` (those whose overrides ``select`` accepts)
     in this process, each in ``out/<case>``, keeping ``extract(problem)`` of
-    each converged state."""
-    return {name: solve_case(name, entry, overrides, d, Path(out) / name, extract, fields)
+    each converged state (and ``measures``, as :func:`solve_case`)."""
+    return {name: solve_case(name, entry, overrides, d, Path(out) / name, extract, fields, measures)
             for name, entry, overrides, d in cases(study) if select is None or select(overrides)}
 
 
 def solve_case(name: str, entry: str, overrides: dict, d: dict, out, extract: Callable | None = None,
-               fields=False) -> Solved:
+               fields=False, measures: Callable | None = None) -> Solved:
     """Run the case dict ``d`` in this process in ``out``, keeping
-    ``extract(problem)`` of its converged state."""
+    ``extract(problem)`` of its converged state; ``measures(problem)``, a
+    mapping of numbers, joins the measures of its results.json (so that a
+    run read back, not solved again, has them too)."""
     from fibrousx.case import Case
     from fibrousx.run import run as run_case
 
     kept: list = []
-    hook = (lambda problem, results: kept.append(extract(problem))) if extract else None
-    res = run_case(Case.from_dict(d), Path(out), fields=fields, quiet=True, on_converged=hook)
+
+    def hook(problem, results):
+        if measures:
+            results["measures"].update(measures(problem))
+        if extract:
+            kept.append(extract(problem))
+
+    res = run_case(Case.from_dict(d), Path(out), fields=fields, quiet=True,
+                   on_converged=hook if extract or measures else None)
     return Solved(name, entry, overrides, d, res, kept[0] if kept else None)
 
 
-def mesh_family(solved: Solved, out, measure: Callable[[Solved], dict], band, factors=gridconvergence.FACTORS,
-                formal=gridconvergence.LEVEL_SET_FORMAL) -> dict | Failed:
+def family_store(out) -> Path:
+    """Where the coarser mesh-family members of a study writing into
+    ``out`` are kept: ``mesh_family`` beside ``out``, which one reproduction
+    shares among its studies (``fibrousx reproduce`` writes each into
+    ``OUT/<study>``), so that a case two studies share is solved once (Fig.
+    3's α = 2/3, β = 1 at 55 % is Fig. 4's reference)."""
+    return Path(out).absolute().parent / "mesh_family"
+
+
+def member_key(d: dict) -> str:
+    """The folder of a mesh-family member in the store: its case hash and
+    its mesh's key (the geometry's parameters, the gmsh version and the
+    builder's code, :func:`fibrousx.meshing.cache_key`), so that a finished
+    member is reused only for the same case on the same mesh."""
+    from fibrousx import meshing
+    from fibrousx.case import Case
+
+    case = Case.from_dict(d)
+    return f"{case.hash()}-{meshing.cache_key(case.geometry)}"
+
+
+def family_members(finest: dict[str, Solved], store, factors=gridconvergence.FACTORS,
+                   measures: Callable | None = None) -> dict[str, list[Solved] | Failed]:
+    """The members of the mesh family of each case of ``finest`` ({name:
+    converged case}, the finest member, factor 1;
+    :mod:`fibrousx.gridconvergence`), fine to coarse, or the
+    :class:`Failed` member.  The coarser members run in ``store``
+    (:func:`family_store`), each in ``store/<member_key>``, as one sweep
+    (worker processes), or, with ``measures`` (numbers the run's own
+    measures do not hold, :func:`solve_case`), in this process; a member
+    finished there before, by this study or another, is read back, not
+    solved again (:func:`fibrousx.sweep.run`'s rule for its cases)."""
+    from fibrousx import sweep
+
+    factors = gridconvergence.family(factors)
+    if factors[0] != 1.0 or not all(s.converged for s in finest.values()):
+        raise ValueError(f"{', '.join(finest)}: a mesh family is estimated from its converged finest member "
+                         "(factor 1)")
+    members = {(name, f): gridconvergence.scaled_case(s.case, f) for name, s in finest.items() for f in factors[1:]}
+    keys = {m: member_key(d) for m, d in members.items()}
+    unique = {keys[m]: {**d, "name": keys[m]} for m, d in members.items()}  # same parameters: one family
+    store = Path(store)
+    if measures:
+        for key, d in unique.items():
+            if not sweep._finished(store / key, d):
+                solve_case(key, "", {}, d, store / key, measures=measures)
+    elif unique:  # every section of a member given whole: members of different cases share no base
+        schema = {k: v for d in unique.values() for k, v in d.items() if k == "schema"}
+        sweep.run({"name": "mesh_family", "base": schema,
+                   "cases": [{k: v for k, v in d.items() if k != "schema"} for d in unique.values()]}, store)
+
+    def family(name: str, s: Solved) -> list[Solved] | Failed:
+        solved = [s]
+        for f in factors[1:]:
+            member = Solved(keys[name, f], s.entry, s.overrides, members[name, f],
+                            read_status(store / keys[name, f]) or {})
+            if not member.converged:
+                return Failed(f"{name} (mesh family, size × {f:.3g})", member.failure.error)
+            solved.append(member)
+        return solved
+
+    return {name: family(name, s) for name, s in finest.items()}
+
+
+def mesh_families(finest: dict[str, Solved], store, measure: Callable[[Solved], dict], band,
+                  factors=gridconvergence.FACTORS, formal=gridconvergence.LEVEL_SET_FORMAL,
+                  measures: Callable | None = None) -> dict[str, dict | Failed]:
     """The error bars of the numbers ``measure`` takes from a converged case
     (name → value or censored value), the observed orders in ``band``
-    called asymptotic: ``solved`` is the finest member of its
-    mesh family (factor 1; :mod:`fibrousx.gridconvergence`), the coarser ones
-    are solved in ``out/<case>/x<factor>``.  Returns name →
-    :class:`GridConvergence`, or the :class:`Failed` member."""
+    called asymptotic, on the mesh family of each case of ``finest``
+    (:func:`family_members`).  Returns name → (name →
+    :class:`GridConvergence`), or name → the :class:`Failed` member."""
     factors = gridconvergence.family(factors)
-    if factors[0] != 1.0 or not solved.converged:
-        raise ValueError(f"{solved.name}: a mesh family is estimated from its converged finest member (factor 1)")
-    members = [solved]
-    for f in factors[1:]:
-        member = solve_case(solved.name, solved.entry, solved.overrides, gridconvergence.scaled_case(solved.case, f),
-                            Path(out) / solved.name / f"x{f:.4g}")
-        if not member.converged:
-            return Failed(f"{solved.name} (mesh family, size × {f:.3g})", member.failure.error)
-        members.append(member)
-    return gridconvergence.records([measure(m) for m in members], factors, band, formal)
+    return {name: members if isinstance(members, Failed) else
+            gridconvergence.records([measure(m) for m in members], factors, band, formal)
+            for name, members in family_members(finest, store, factors, measures).items()}
 
 
 def error_bar(bars: dict | Failed | None, name: str):
-    """The record ``name`` of :func:`mesh_family`'s answer (its failure if a
-    member failed; None where no family was solved)."""
+    """The record ``name`` of one family of :func:`mesh_families`'s answer
+    (its failure if a member failed; None where no family was solved)."""
     return bars if bars is None or isinstance(bars, Failed) else bars[name]
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from fibrousx import plotting
 from fibrousx.gridconvergence import DISPLACEMENT_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, censored, value
-from fibrousx.studies import Solved, error_bar, failures, mesh_family, solve, study_file
+from fibrousx.studies import Solved, error_bar, failures, family_store, mesh_families, solve, study_file
 
 log = logging.getLogger(__name__)
 
@@ -136,13 +136,14 @@ def compute(out, quick=False) -> Result:
     contraction = study["base"]["loading"]["strain"]
     solved = solve(study, out, fields=True,
                    extract=lambda p: radial_displacement_field(p, u0=-contraction * p.geometry.R))
+    families = mesh_families({n: s for n, s in solved.items() if n in HEADLINE and s.converged}, family_store(out),
+                             decay_ranges, DISPLACEMENT_LEVEL_SET_BAND)
     cases: dict[str, Case | Failed] = {}
     for name, s in solved.items():
         if not s.converged:
             cases[name] = s.failure
             continue
-        bars = mesh_family(s, Path(out) / "mesh_family", decay_ranges, DISPLACEMENT_LEVEL_SET_BAND) \
-            if name in HEADLINE else None
+        bars = families.get(name)
         prof, force = s.measures["profile_r"], s.measures["force_profile"]
         X, u = np.asarray(prof["X_over_R"]), np.asarray(prof["u_over_u0"])
         mat = s.case["material"]

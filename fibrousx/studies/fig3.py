@@ -25,7 +25,17 @@ import numpy as np
 from fibrousx import compat, measures, plotting
 from fibrousx.gridconvergence import STRETCH_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, value
-from fibrousx.studies import Solved, error_bar, failures, mesh_family, near, solve, study_file, sweep_cases
+from fibrousx.studies import (
+    Solved,
+    error_bar,
+    failures,
+    family_store,
+    mesh_families,
+    near,
+    solve,
+    study_file,
+    sweep_cases,
+)
 
 #: (α, β) of the panels a–d
 CORNERS = ((0.0, 0.0), (0.0, 1.0), (2 / 3, 0.0), (2 / 3, 1.0))
@@ -131,23 +141,18 @@ def X_t(s: Solved) -> dict:
     return {"X_t": s.measures["X_t_over_R"]}
 
 
-def X_t_error_bars(done: dict[str, Solved], out):
-    """name → X_t's error bar on the mesh family of case ``name`` of
-    ``done`` (families solved in ``out/mesh_family``, each once)."""
-    families: dict[str, dict | Failed] = {}
-
-    def bar(name):
-        if name not in families:
-            families[name] = mesh_family(done[name], Path(out) / "mesh_family", X_t, STRETCH_LEVEL_SET_BAND)
-        return error_bar(families[name], "X_t")
-
-    return bar
+def X_t_error_bars(done: dict[str, Solved], names, out) -> dict[str, GridConvergence | Failed]:
+    """name → X_t's error bar on the mesh family of each converged case
+    ``name`` of ``done`` among ``names`` (the families' coarser members in
+    the reproduction's store, :func:`fibrousx.studies.family_store`)."""
+    finest = {name: done[name] for name in dict.fromkeys(names) if done[name].converged}
+    families = mesh_families(finest, family_store(out), X_t, STRETCH_LEVEL_SET_BAND)
+    return {name: error_bar(bars, "X_t") for name, bars in families.items()}
 
 
-def with_error_bars(panels: dict[str, Panel], done: dict[str, Solved], bar) -> dict[str, Panel]:
+def with_error_bars(panels: dict[str, Panel], bars: dict) -> dict[str, Panel]:
     """The panels (by case) with X_t's error bar where their case converged."""
-    return {name: dataclasses.replace(p, X_t_error=bar(name)) if done[name].converged else p
-            for name, p in panels.items()}
+    return {name: dataclasses.replace(p, X_t_error=bars[name]) if name in bars else p for name, p in panels.items()}
 
 
 def compute(out, quick=False) -> Result:
@@ -170,8 +175,6 @@ def compute(out, quick=False) -> Result:
             j = int(np.argmin(np.abs(beta - s.overrides["loading.beta"])))
             x = value(s.measures["X_t_over_R"])
             table[i, j], bounded[i, j], at[i, j] = lower(x), isinstance(x, Censored), s.name
-    bar = X_t_error_bars(done, out)
-    corners = with_error_bars(corners, done, bar)
     curves_study = study_file("fig3f", quick)
     curves = sweep_cases(curves_study, out / "fig3f")
     contraction = {}
@@ -185,12 +188,17 @@ def compute(out, quick=False) -> Result:
     X_t_min: Value = None
     X_t_max: Value = None
     X_t_min_error = X_t_max_error = None
+    ends: list[str] = []  # the cases of X_t_min and X_t_max
     if finite.any():
         lo = np.unravel_index(np.argmin(np.where(finite, table, np.inf)), table.shape)
         hi = np.unravel_index(np.argmax(np.where(finite, table, -np.inf)), table.shape)
         X_t_min = Censored(">", float(table[lo])) if bounded[lo] else float(table[lo])
         X_t_max = Censored(">", float(table[hi])) if bounded[hi] else float(table[hi])
-        X_t_min_error, X_t_max_error = bar(at[lo]), bar(at[hi])
+        ends = [at[lo], at[hi]]
+    bars = X_t_error_bars(done, [*corners, *ends], out)
+    corners = with_error_bars(corners, bars)
+    if ends:
+        X_t_min_error, X_t_max_error = bars[ends[0]], bars[ends[1]]
     return Result(quick=quick, corners=corners, alpha=alpha, beta=beta, X_t=table, X_t_bounded=bounded,
                   X_t_min=X_t_min, X_t_max=X_t_max, X_t_min_error=X_t_min_error, X_t_max_error=X_t_max_error,
                   contraction=contraction, failed=failed)

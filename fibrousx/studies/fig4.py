@@ -52,7 +52,7 @@ def compute(out, quick=False) -> Result:
                               lambda c: _title(c.entry, c.case))
     done = sweep_cases(s, out / "fig4e")
     entries = [e["name"] for e in s["cases"]]
-    at_panel = with_error_bars(at_panel, done, X_t_error_bars(done, out))
+    at_panel = with_error_bars(at_panel, X_t_error_bars(done, at_panel, out))
     panels = {done[name].entry: p for name, p in at_panel.items()}
     curves = {e: reach([c for c in done.values() if c.entry == e]) for e in entries}
     return Result(quick=quick, panels=panels, contraction=curves, failed=failures(done))

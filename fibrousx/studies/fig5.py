@@ -26,7 +26,17 @@ import numpy as np
 from fibrousx import plotting
 from fibrousx.gridconvergence import DISPLACEMENT_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, value
-from fibrousx.studies import Solved, error_bar, failures, mesh_family, near, solve, study_file, sweep_cases
+from fibrousx.studies import (
+    Solved,
+    error_bar,
+    failures,
+    family_store,
+    mesh_families,
+    near,
+    solve,
+    study_file,
+    sweep_cases,
+)
 from fibrousx.studies.fig2 import Field, radial_displacement_field
 
 
@@ -101,12 +111,13 @@ def compute(out, quick=False) -> Result:
                          np.asarray(prof["u_over_u0"]), c.extracted)
     X_c_largest = {k: largest(v) for k, v in Xc.items()}
     errors: dict[str, list[GridConvergence | Failed | None]] = {k: [None] * len(v) for k, v in Xc.items()}
-    for material, values in Xc.items():
-        best = [i for i, v in enumerate(values) if v is X_c_largest[material]]
-        for i in sorted({0, len(values) - 1, *best[:1]}):
-            if done[names[material][i]].converged:
-                errors[material][i] = error_bar(mesh_family(done[names[material][i]], out / "mesh_family", X_c,
-                                                               DISPLACEMENT_LEVEL_SET_BAND), "X_c")
+    best = {k: [i for i, v in enumerate(values) if v is X_c_largest[k]][:1] for k, values in Xc.items()}
+    estimated = sorted((material, i) for material, values in Xc.items()  # the thinnest, the thickest, the largest
+                       for i in {0, len(values) - 1, *best[material]} if done[names[material][i]].converged)
+    families = mesh_families({names[m][i]: done[names[m][i]] for m, i in estimated}, family_store(out), X_c,
+                             DISPLACEMENT_LEVEL_SET_BAND)
+    for material, i in estimated:
+        errors[material][i] = error_bar(families[names[material][i]], "X_c")
     return Result(quick=quick, H_over_R=list(H), X_c=Xc, X_c_largest=X_c_largest, X_c_error=errors,
                   X_c_largest_error={k: next((errors[k][i] for i, v in enumerate(Xc[k]) if v is X_c_largest[k]), None)
                                      for k in Xc}, gels=gels, failed=failures(done))
