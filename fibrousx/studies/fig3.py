@@ -22,13 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from fibrousx import compat, measures, plotting
-from fibrousx.gridconvergence import STRETCH_LEVEL_SET_BAND, GridConvergence
+from fibrousx import compat, gridconvergence, measures, plotting
+from fibrousx.gridconvergence import LEVEL_SET_FORMAL, STRETCH_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, value
 from fibrousx.studies import (
     Solved,
     error_bar,
     failures,
+    family_members,
     family_store,
     mesh_families,
     near,
@@ -36,6 +37,7 @@ from fibrousx.studies import (
     study_file,
     sweep_cases,
 )
+from fibrousx.studies.fig2 import raw
 
 #: (α, β) of the panels a–d
 CORNERS = ((0.0, 0.0), (0.0, 1.0), (2 / 3, 0.0), (2 / 3, 1.0))
@@ -74,12 +76,15 @@ class Panel:
 
 @dataclasses.dataclass
 class Reach:
-    """X_t/R against the volume contraction for one group of cases."""
+    """X_t/R against the volume contraction for one group of cases, and the
+    curve's error bar: the gain's (the claim's number) from the mesh
+    families of the curve's two ends (:func:`reaches`)."""
 
     contraction: np.ndarray
     X_t: np.ndarray            # NaN where a case failed
-    X_t_error: np.ndarray | None
+    X_t_error: np.ndarray | None  # per point: at the two ends where their families were solved, NaN elsewhere
     gain: Value                # X_t at the largest contraction less X_t at the smallest
+    gain_error: GridConvergence | Failed | None = None  # the gain on each mesh of the ends' families
 
 
 def panel(s: Solved, title: str) -> Panel:
@@ -96,6 +101,21 @@ def lower(x: Value) -> float:
     return x if isinstance(x, float) else np.nan
 
 
+def _ends(solved: list[Solved]) -> tuple[Solved, Solved]:
+    """The cases of the smallest and the largest contraction."""
+    ordered = sorted(solved, key=lambda s: s.case["loading"]["volume_contraction"])
+    return ordered[0], ordered[-1]
+
+
+def gain(first: Value, last: Value) -> Value:
+    """X_t at the largest contraction less X_t at the smallest: a bound where
+    the last is one, None where the first is (a bound of the first bounds no
+    difference) or either is missing."""
+    if not isinstance(first, float) or not isinstance(last, float | Censored):
+        return None
+    return Censored(">", last.value - first) if isinstance(last, Censored) else last - first
+
+
 def reach(solved: list[Solved]) -> Reach:
     """The X_t/R curve of ``solved`` cases, ordered by contraction (a bound
     where the region reaches the boundary; the gain is then a bound too)."""
@@ -103,11 +123,42 @@ def reach(solved: list[Solved]) -> Reach:
                   value(s.measures["X_t_over_R"]) if s.converged else None) for s in solved)
     c = np.array([p[0] for p in pts])
     x = np.array([lower(p[1]) for p in pts])
-    first, last = pts[0][1], pts[-1][1]
-    gain: Value = None
-    if np.isfinite(x[[0, -1]]).all() and not isinstance(first, Censored):
-        gain = Censored(">", float(x[-1] - x[0])) if isinstance(last, Censored) else float(x[-1] - x[0])
-    return Reach(c, x, None, gain)
+    return Reach(c, x, None, gain(pts[0][1], pts[-1][1]))
+
+
+def reaches(groups: dict[str, list[Solved]], out) -> dict[str, Reach]:
+    """The curves of ``groups`` (label → cases) with their error bars: on
+    the mesh families of each curve's two ends (in the reproduction's store,
+    :func:`fibrousx.studies.family_store`), X_t's at the ends and the
+    gain's, the gain taken on each mesh of the two families alike (the same
+    size-field factor) and estimated as any other number (band
+    [0.5, 2] as X_t's).  Chosen over an error bar at every point: the
+    claims judge the gain, and two families per curve cost a third of one
+    per point."""
+    ends = {label: _ends(group) for label, group in groups.items()}
+    finest = {s.name: s for pair in ends.values() for s in pair if s.converged}
+    members = family_members(finest, family_store(out))
+    factors = gridconvergence.family(gridconvergence.FACTORS)
+    curves = {}
+    for label, group in groups.items():
+        curve = reach(group)
+        first, last = (members.get(s.name) for s in ends[label])
+        if first is None or last is None:
+            curves[label] = curve
+            continue
+        if isinstance(first, Failed) or isinstance(last, Failed):
+            curves[label] = dataclasses.replace(curve, gain_error=first if isinstance(first, Failed) else last)
+            continue
+        pairs = [(X_t(a)["X_t"], X_t(b)["X_t"]) for a, b in zip(first, last)]  # fine to coarse
+        X_t_ends = gridconvergence.records([{"first": a, "last": b} for a, b in pairs], factors,
+                                           STRETCH_LEVEL_SET_BAND, LEVEL_SET_FORMAL)
+        error = np.full(len(curve.contraction), np.nan)
+        error[[0, -1]] = [X_t_ends[k].error for k in ("first", "last")]
+        gains = [gain(value(a), value(b)) for a, b in pairs]
+        gain_error = None if any(g is None for g in gains) else gridconvergence.records(
+            [{"gain": raw(g)} for g in gains], factors, STRETCH_LEVEL_SET_BAND, LEVEL_SET_FORMAL)["gain"]
+        curves[label] = dataclasses.replace(curve, X_t_error=error, gain_error=gain_error)
+    return curves
 
 
 def contour_panels(study, out, select, title) -> dict[str, Panel]:
@@ -177,12 +228,9 @@ def compute(out, quick=False) -> Result:
             table[i, j], bounded[i, j], at[i, j] = lower(x), isinstance(x, Censored), s.name
     curves_study = study_file("fig3f", quick)
     curves = sweep_cases(curves_study, out / "fig3f")
-    contraction = {}
-    for a, b in CORNERS:
-        group = [s for s in curves.values() if near(s.overrides["geometry.alpha"], a)
-                 and near(s.overrides["loading.beta"], b)]
-        if group:
-            contraction[_title(a, b)] = reach(group)
+    groups = {_title(a, b): [s for s in curves.values() if near(s.overrides["geometry.alpha"], a)
+                             and near(s.overrides["loading.beta"], b)] for a, b in CORNERS}
+    contraction = reaches({label: group for label, group in groups.items() if group}, out)
     finite = np.isfinite(table)
     failed = {**failures(done), **{f"fig3f/{k}": v for k, v in failures(curves).items()}}
     X_t_min: Value = None

@@ -23,7 +23,7 @@ from fibrousx.studies.fig3 import (
     contour_panels,
     plot_panels,
     plot_reach,
-    reach,
+    reaches,
     with_error_bars,
 )
 
@@ -54,7 +54,7 @@ def compute(out, quick=False) -> Result:
     entries = [e["name"] for e in s["cases"]]
     at_panel = with_error_bars(at_panel, X_t_error_bars(done, at_panel, out))
     panels = {done[name].entry: p for name, p in at_panel.items()}
-    curves = {e: reach([c for c in done.values() if c.entry == e]) for e in entries}
+    curves = reaches({e: [c for c in done.values() if c.entry == e] for e in entries}, out)
     return Result(quick=quick, panels=panels, contraction=curves, failed=failures(done))
 
 

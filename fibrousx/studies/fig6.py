@@ -20,9 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fibrousx import compat, measures, plotting
+from fibrousx import compat, gridconvergence, measures, plotting
+from fibrousx.gridconvergence import GridConvergence
 from fibrousx.results import Failed, StudyResult, Value, value
-from fibrousx.studies import failures, solve, study_file
+from fibrousx.studies import Solved, failures, family_store, mesh_families, solve, study_file
 
 #: the critical stretch of the fibrous pairs ([measures] lambda_c of fig6.toml): aligned where λ_max ≥ λc
 LAMBDA_C = 1.04
@@ -63,7 +64,9 @@ class SurfaceField:
 
 @dataclasses.dataclass
 class Pair:
-    """One pair of cells (the [[cases]] entry of fig6.toml)."""
+    """One pair of cells (the [[cases]] entry of fig6.toml); the line's
+    numbers with their error bars on the case's mesh family (by the field
+    of :class:`Line`)."""
 
     geometry: str
     material: str
@@ -72,6 +75,7 @@ class Pair:
     X_c_between: Value
     matrix_field: StrainField | None
     surface_field: SurfaceField | None
+    line_error: dict[str, GridConvergence] | Failed | None = None
 
 
 @dataclasses.dataclass
@@ -162,28 +166,43 @@ def _plot(path, fields):
     plt.close(fig)
 
 
-def extract(problem):
-    """The line between the cells and the field of a converged pair."""
+def line_measures(problem) -> dict:
+    """The line from a cell's edge to the mid-plane (along the axis of the
+    axisymmetric matrix pair, on the substrate pair's surface), for the
+    case's results.json: ``{"line_between": {field of Line: value}}``."""
     g = problem.geometry
     edge = g.d / 2 - g.R  # a cell's edge nearest the mid-plane
-    if g.dim == 2:  # the axisymmetric matrix pair: along the axis
-        return line_between(problem, (0.0, edge), (0.0, 0.0)), _strain_field(problem)
-    return line_between(problem, (edge, 0.0, 0.0), (0.0, 0.0, 0.0)), surface_field(problem)
+    start, stop = ((0.0, edge), (0.0, 0.0)) if g.dim == 2 else ((edge, 0.0, 0.0), (0.0, 0.0, 0.0))
+    return {"line_between": dataclasses.asdict(line_between(problem, start, stop))}
+
+
+def field(problem) -> StrainField | SurfaceField | None:
+    """The field drawn of a converged pair: the (r, z) section of the matrix pair, the substrate's surface."""
+    return _strain_field(problem) if problem.geometry.dim == 2 else surface_field(problem)
+
+
+def line(s: Solved) -> dict:
+    return s.measures["line_between"]
 
 
 def compute(out, quick=False) -> Result:
+    """Every pair with its line's error bars on its mesh family (the
+    members solved in this process, the line being no measure of a run's
+    own; band [0.5, 3], formal order 1: point values of the stretch, P2 in
+    (r, z), P1 in 3D)."""
     study = study_file("fig6", quick)
-    solved = solve(study, out, extract=extract)
+    solved = solve(study, out, extract=field, measures=line_measures)
+    families = mesh_families({n: s for n, s in solved.items() if s.converged}, family_store(out), line,
+                             gridconvergence.BAND, measures=line_measures)
     pairs: dict[str, Pair | Failed] = {}
     for name, s in solved.items():
         if not s.converged:
             pairs[name] = s.failure
             continue
-        line, field = s.extracted
         matrix = s.case["geometry"]["type"] == "CellPairAxisymmetric"
-        pairs[name] = Pair(s.case["geometry"]["type"], s.case["material"]["type"], line,
+        pairs[name] = Pair(s.case["geometry"]["type"], s.case["material"]["type"], Line(**line(s)),
                            value(s.measures.get("X_t_over_R")), value(s.measures.get("X_c_over_R_between")),
-                           field if matrix else None, None if matrix else field)
+                           s.extracted if matrix else None, None if matrix else s.extracted, families[name])
     return Result(quick=quick, d_over_R=study["base"]["geometry"]["d"], pairs=pairs, failed=failures(solved))
 
 
