@@ -15,18 +15,32 @@ family): the GCI where the sequence is in the asymptotic range, Roache's
 conservative error (safety factor 3 at the formal order) where it is not —
 the claim's row says which; a number censored on some mesh of its family
 has no error bar (counts as 0; shown as a bound).  Other error bars (a
-fit's standard error, a histogram's half bin) are plain numbers.
+fit's standard error, the seeds' 95 % half-width) are plain numbers.
+
+Bounds.  A number is a value, or a lower bound ("> v": censored, where the
+level lies past the domain's boundary; a bound says only that the true
+value is at least v).  The paper's value is a lower bound ("> P",
+``paper_bound``) where the paper says so ("more than 20×") and where it is
+the size of the paper's own domain for that figure (Figs. 3–4: L/R = 20):
+a region the paper reads at the edge of its domain could reach further,
+as ours is censored there.  A careful referee then asks of a bound only
+what it can say: whether it contradicts the paper (the whole interval
+[v, ∞) lies beyond P + tol) or implies the paper's bound (v ≥ P − tol); a
+bound that admits the paper's value but cannot confirm it is *not
+comparable*, never *reproduced*, and never *differs* merely for being a
+bound.
 
 - ours x, paper P:        reproduced if |x − P| ≤ tol, else differs;
 - ours x, paper "> P":    reproduced if x ≥ P − tol, else differs;
 - ours "> v", paper P:    differs if v > P + tol (the bound excludes P),
-                          else not comparable (a bound cannot confirm a value);
-- ours "> v", paper "> P": reproduced if v ≥ P − tol, else not comparable;
+                          else not comparable (consistent, unconfirmed);
+- ours "> v", paper "> P": reproduced if v ≥ P − tol (ours implies the
+                          paper's), else not comparable;
 - a qualitative claim (``expect``, a condition on named values of ours):
-  reproduced if it holds, differs if not; where values carry error bars
-  (``errors``, by name) the condition is judged at the values and at every
-  corner of the box value ± error bar: reproduced if it holds at all of
-  them, differs if at none, not comparable if the error bars straddle it;
+  judged at the values and at every corner of their box — value ± error
+  bar (``errors``, by name) for a value, v and ∞ for a bound "> v" —
+  reproduced if it holds at all of them, differs if at none, not
+  comparable if the error bars or bounds straddle it;
 - our error bar larger than our value itself (a parameter the data do not
   identify): not comparable;
 - a value missing, NaN or from a failed case: not comparable.
@@ -228,11 +242,13 @@ def _error(bar) -> float | None:
 
 def judge(expect: str, values: dict, errors: dict) -> str:
     """The verdict of a qualitative claim: ``expect`` at ``values`` and at
-    every corner of the box ``values`` ± ``errors`` (name → error bar;
-    values without one, and bounds, stay as they are)."""
+    every corner of their box: value ± its error bar (``errors``, name →
+    error bar; values without one stay as they are), a bound "> v" at v
+    and at ∞ (module docstring)."""
     spans = {k: e for k, e in errors.items() if e is not None and isinstance(values.get(k), float)}
-    corners = [{**values, **{k: values[k] + sign * spans[k] for k, sign in zip(spans, signs)}}
-               for signs in itertools.product((-1.0, 1.0), repeat=len(spans))]
+    ends: dict[str, tuple] = {k: (values[k] - e, values[k] + e) for k, e in spans.items()}
+    ends.update({k: (v, Censored(v.bound, math.inf)) for k, v in values.items() if isinstance(v, Censored)})
+    corners = [{**values, **dict(zip(ends, choice))} for choice in itertools.product(*ends.values())]
     try:
         held = {condition(expect, v) for v in [values, *corners]}
     except _Missing:

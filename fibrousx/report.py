@@ -93,7 +93,8 @@ def convergence(c: Claim) -> str:
 def cells(c: Claim) -> dict[str, str]:
     """The texts of one claim's row."""
     note = "; ".join([*(f"FAILED {case}: {e}" for case, e in c.failed.items()), *c.notes])
-    paper = c.paper_text + ("" if c.paper is None or c.precision == 0 else f" (± {c.precision:g})")
+    paper = (c.paper_text + ("" if c.paper is None or c.precision == 0 else f" (± {c.precision:g})")
+             + (", a lower bound" if c.paper_bound == ">" and not c.paper_text.startswith(">") else ""))
     return {"figure": c.figure, "claim": c.statement, "paper": paper, "ours ± error": ours_with_error(c),
             "order": convergence(c), "verdict": c.verdict, "note": note}
 
