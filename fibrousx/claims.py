@@ -234,7 +234,7 @@ def _say(text: str, names: dict) -> str:
                           if isinstance(v, float | Censored)})
 
 
-def _error(bar) -> float | None:
+def error_of(bar) -> float | None:
     """The error bar a record or a number gives (None: none, NaN, a failure)."""
     error = bar.error if isinstance(bar, GridConvergence) else bar
     return error if isinstance(error, float) and math.isfinite(error) else None
@@ -264,16 +264,18 @@ def evaluate(entry: dict, results: dict) -> Claim:
     ours = _value(results, study, entry["ours"]) if "ours" in entry else None
     bar = _at(results, study, entry["error"]) if "error" in entry else None
     convergence = bar if isinstance(bar, GridConvergence) else None
-    error = _error(bar)
+    error = error_of(bar)
     bars = {name: _at(results, study, path) for name, path in entry.get("errors", {}).items()}
+    value_errors = {k: error_of(b) for k, b in bars.items()}
     paper = entry.get("paper")
     paper = None if paper is None else float(paper)
     precision = float(entry.get("precision", 0.0))
     if "expect" in entry:
-        judged = judge(entry["expect"], values, {k: _error(b) for k, b in bars.items()})
+        judged = judge(entry["expect"], values, value_errors)
     else:
         judged = verdict(ours, paper, precision, error, entry.get("paper_bound"))
-    names = {**values, "ours": ours, "paper": paper, "error": error or 0.0, "precision": precision}
+    names = {**values, **{f"{k}_error": e for k, e in value_errors.items()}, "ours": ours, "paper": paper,
+             "error": error or 0.0, "precision": precision}
     notes = []
     for note in entry.get("note", []):
         try:

@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 from fibrousx import studies
-from fibrousx.claims import DIFFERS, NOT_COMPARABLE, REPRODUCED, Claim, claims
+from fibrousx.claims import DIFFERS, NOT_COMPARABLE, REPRODUCED, Claim, claims, error_of
 from fibrousx.errors import UserError
 from fibrousx.gridconvergence import SAFETY, SAFETY_UNVERIFIED, GridConvergence
 from fibrousx.results import Censored, Failed, atomic_write_text, provenance
@@ -58,8 +58,8 @@ def ours_with_error(c: Claim) -> str:
 
 def with_error(x, bar, units="") -> str:
     """``x`` ± its error bar (a record's or a number; none for a bound or a failure)."""
-    error = bar.error if isinstance(bar, GridConvergence) else bar
-    if not isinstance(x, float) or not isinstance(error, float) or not math.isfinite(error):
+    error = error_of(bar)
+    if not isinstance(x, float) or error is None:
         return fmt(x, units)
     return f"{fmt(x)} ± {error:.2g}" + (f" {units}" if units else "")
 

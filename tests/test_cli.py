@@ -188,3 +188,38 @@ def test_report_table_is_complete_and_finite(quick_reproduction):
     assert f"{verdicts.count('reproduced')} of {len(rows)} claims reproduced" in text
     html_page = (quick_reproduction / "report.html").read_text()
     assert html_page.count("data:image/png;base64") >= 10
+
+
+def test_every_claim_carries_its_error_bar_and_the_policys_verdict(quick_reproduction):
+    """On the quick reproduction: every numeric claim of the cell studies has
+    a mesh family's record, with a finite error bar unless ours is a bound;
+    every value a qualitative claim names an error bar for has a finite one
+    or is a bound; and each numeric verdict is the one the policy of
+    fibrousx.claims gives for its numbers, re-derived here (intervals: ours
+    x ± e or [v, ∞), the paper's P ± p or [P − p, ∞))."""
+    import math
+
+    from fibrousx import claims, report
+    from fibrousx.results import Censored
+
+    found = claims.claims(report.load_results(quick_reproduction))
+    cell = [c for c in found if c.study in ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")]
+    for c in cell:
+        if c.paper is not None:
+            assert c.convergence is not None, c.statement
+            assert isinstance(c.ours, Censored) or (c.error is not None and math.isfinite(c.error)), c.statement
+        for name, bar in c.value_errors.items():
+            assert isinstance(c.values[name], Censored) or math.isfinite(claims.error_of(bar)), (c.statement, name)
+    for c in (c for c in found if c.paper is not None):
+        x = c.ours.value if isinstance(c.ours, Censored) else c.ours
+        tol = (c.error or 0.0) + c.precision
+        if not isinstance(x, float) or not math.isfinite(x) or (c.error or 0.0) > abs(x):
+            expected = "not comparable"  # missing, failed, or an error bar above the value (not identified)
+        elif isinstance(c.ours, Censored):
+            expected = ("reproduced" if x >= c.paper - tol else "not comparable") if c.paper_bound else \
+                ("differs" if x > c.paper + tol else "not comparable")
+        elif c.paper_bound:
+            expected = "reproduced" if x >= c.paper - tol else "differs"
+        else:
+            expected = "reproduced" if abs(x - c.paper) <= tol else "differs"
+        assert c.verdict == expected, c.statement

@@ -1,7 +1,9 @@
 """Error bars from mesh families in the claims and the report: the verdict
 policy on grid-convergence records (synthetic, no solves), their rows, the
 results format that stores them, and one small real family through the
-studies' runner."""
+studies' runner.  The shipped claims' error bars and verdicts on a real
+(quick) reproduction: tests/test_cli.py, beside the reproduction it runs
+once."""
 
 import dataclasses
 import json
@@ -104,22 +106,6 @@ def test_censored_and_failed_families_are_bounds_and_failures_not_numbers():
     assert failed.failed == {"x (mesh family, size × 2)": "diverged"}
     assert "FAILED x (mesh family" in report.cells(failed)["note"]
     assert claims.evaluate(ENTRY, {"toy": Toy(float("nan"), record([3.6, 3.64, 3.68]))}).verdict == NOT_COMPARABLE
-
-
-def test_the_shipped_claims_of_the_cell_studies_point_at_mesh_family_records():
-    """Every numeric claim of fig2–fig7 names an error path, and the studies'
-    result types hold grid-convergence records there."""
-    import typing
-
-    from fibrousx.studies import fig2, fig3, fig5
-
-    numeric = [e for e in claims.table() if e["study"] in ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
-               and "ours" in e]
-    assert len(numeric) == 8 and all("error" in e for e in numeric)
-    hints = {"fig2": typing.get_type_hints(fig2.Case)["range_1_percent_error"],
-             "fig3": typing.get_type_hints(fig3.Result)["X_t_max_error"],
-             "fig5": typing.get_type_hints(fig5.Result)["X_c_largest_error"]}
-    assert all("GridConvergence" in str(h) for h in hints.values()), hints
 
 
 def test_a_result_with_error_bars_round_trips_and_an_older_format_is_refused(tmp_path):
