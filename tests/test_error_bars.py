@@ -166,10 +166,10 @@ def test_a_real_family_of_a_sphere_gives_the_order_of_u_at_3R(tmp_path):
         prof = s.measures["profile_r"]
         return {"u": float(np.interp(3.0, prof["X_over_R"], prof["u_over_u0"]))}
 
-    rec = studies.mesh_families({"sphere": finest}, tmp_path / "family", u_at_3R, band=(1.0, 4.0))["sphere"]["u"]
+    rec = studies.mesh_families({"sphere": finest}, tmp_path / "study", u_at_3R, band=(1.0, 4.0))["sphere"]["u"]
     print(rec)
     member = studies.member_key(gc.scaled_case(d, 2.0))
-    assert (tmp_path / "family" / member / "results.json").exists()
+    assert (tmp_path / "mesh_family" / member / "results.json").exists()  # the store beside the study's folder
     assert rec.asymptotic and 1.1 < rec.order < 1.7  # measured 1.38
     assert rec.error < 1e-3  # measured 3.6e-4
     assert rec.values[0] < rec.values[1] < rec.values[2] and rec.extrapolated < rec.value  # monotone, from above

@@ -72,12 +72,13 @@ def test_a_member_finished_in_the_store_is_not_solved_again_in_this_process(tmp_
     """The in-process path (a study's own measures, Fig. 6's line) reads a
     finished member back too: its measures function would raise if a
     member were solved."""
-    store = tmp_path / "mesh_family"
+    out = tmp_path / "fig6"
+    store = studies.family_store(out)
 
     def never(problem):
         raise AssertionError("a finished member was solved again")
 
     s = family(store, "c15", CELL, lambda f: 3.0 + f)
-    bars = studies.mesh_families({"c15": s}, store, fig3.X_t, gc.STRETCH_LEVEL_SET_BAND, measures=never)["c15"]
+    bars = studies.mesh_families({"c15": s}, out, fig3.X_t, gc.STRETCH_LEVEL_SET_BAND, measures=never)["c15"]
     assert bars["X_t"].values == (4.0, 3.0 + math.sqrt(2), 5.0)
     assert bars["X_t"].value == 4.0

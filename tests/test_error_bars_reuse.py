@@ -35,17 +35,18 @@ def test_a_finished_member_is_read_back_and_a_shared_case_solved_once(tmp_path):
     files, untouched) and gives the same record; a case of another strain
     adds two members of its own.  A member's folder is its case hash and
     mesh key."""
-    store = tmp_path / "mesh_family"
+    out = tmp_path / "study"
+    store = studies.family_store(out)
     finest = studies.solve_case("sphere", "", {}, SPHERE, tmp_path / "sphere")
     assert finest.converged
-    first = studies.mesh_families({"sphere": finest}, store, u_at_2R, band=(0.5, 4.0))["sphere"]["u"]
+    first = studies.mesh_families({"sphere": finest}, out, u_at_2R, band=(0.5, 4.0))["sphere"]["u"]
     solved = stamps(store)
     assert set(solved) == {studies.member_key(gc.scaled_case(SPHERE, f)) for f in (math.sqrt(2), 2.0)}
     again = studies.mesh_families({"reference": studies.Solved("reference", "", {}, {**SPHERE, "name": "reference"},
-                                                                finest.results)}, store, u_at_2R, band=(0.5, 4.0))
+                                                                finest.results)}, out, u_at_2R, band=(0.5, 4.0))
     assert stamps(store) == solved  # nothing solved again
     assert equal(again["reference"]["u"], first)
     other = {**SPHERE, "loading": {"strain": 0.05}}
-    studies.mesh_families({"other": studies.solve_case("other", "", {}, other, tmp_path / "other")}, store, u_at_2R,
+    studies.mesh_families({"other": studies.solve_case("other", "", {}, other, tmp_path / "other")}, out, u_at_2R,
                           band=(0.5, 4.0))
     assert len(stamps(store)) == 4 and all(stamps(store)[k] == t for k, t in solved.items())

@@ -128,13 +128,14 @@ def member_key(d: dict) -> str:
     return f"{case.hash()}-{meshing.cache_key(case.geometry)}"
 
 
-def family_members(finest: dict[str, Solved], store, factors=gridconvergence.FACTORS,
+def family_members(finest: dict[str, Solved], out, factors=gridconvergence.FACTORS,
                    measures: Callable | None = None) -> dict[str, list[Solved] | Failed]:
     """The members of the mesh family of each case of ``finest`` ({name:
     converged case}, the finest member, factor 1;
     :mod:`fibrousx.gridconvergence`), fine to coarse, or the
-    :class:`Failed` member.  The coarser members run in ``store``
-    (:func:`family_store`), each in ``store/<member_key>``, as one sweep
+    :class:`Failed` member, for a study writing into ``out``.  The coarser
+    members run in the reproduction's store (:func:`family_store` of
+    ``out``), each in ``<store>/<member_key>``, as one sweep
     (worker processes), or, with ``measures`` (numbers the run's own
     measures do not hold, :func:`solve_case`), in this process; a member
     finished there before, by this study or another, is read back, not
@@ -148,7 +149,7 @@ def family_members(finest: dict[str, Solved], store, factors=gridconvergence.FAC
     members = {(name, f): gridconvergence.scaled_case(s.case, f) for name, s in finest.items() for f in factors[1:]}
     keys = {m: member_key(d) for m, d in members.items()}
     unique = {keys[m]: {**d, "name": keys[m]} for m, d in members.items()}  # same parameters: one family
-    store = Path(store)
+    store = family_store(out)
     if measures:
         for key, d in unique.items():
             if not sweep._finished(store / key, d):
@@ -171,7 +172,7 @@ def family_members(finest: dict[str, Solved], store, factors=gridconvergence.FAC
     return {name: family(name, s) for name, s in finest.items()}
 
 
-def mesh_families(finest: dict[str, Solved], store, measure: Callable[[Solved], dict], band,
+def mesh_families(finest: dict[str, Solved], out, measure: Callable[[Solved], dict], band,
                   factors=gridconvergence.FACTORS, formal=gridconvergence.LEVEL_SET_FORMAL,
                   measures: Callable | None = None) -> dict[str, dict | Failed]:
     """The error bars of the numbers ``measure`` takes from a converged case
@@ -182,7 +183,7 @@ def mesh_families(finest: dict[str, Solved], store, measure: Callable[[Solved], 
     factors = gridconvergence.family(factors)
     return {name: members if isinstance(members, Failed) else
             gridconvergence.records([measure(m) for m in members], factors, band, formal)
-            for name, members in family_members(finest, store, factors, measures).items()}
+            for name, members in family_members(finest, out, factors, measures).items()}
 
 
 def error_bar(bars: dict | Failed | None, name: str):

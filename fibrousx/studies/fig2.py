@@ -22,7 +22,7 @@ import numpy as np
 from fibrousx import plotting
 from fibrousx.gridconvergence import DISPLACEMENT_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, censored, value
-from fibrousx.studies import Solved, error_bar, failures, family_store, mesh_families, solve, study_file
+from fibrousx.studies import Solved, error_bar, failures, mesh_families, solve, study_file
 
 log = logging.getLogger(__name__)
 
@@ -136,7 +136,7 @@ def compute(out, quick=False) -> Result:
     contraction = study["base"]["loading"]["strain"]
     solved = solve(study, out, fields=True,
                    extract=lambda p: radial_displacement_field(p, u0=-contraction * p.geometry.R))
-    families = mesh_families({n: s for n, s in solved.items() if n in HEADLINE and s.converged}, family_store(out),
+    families = mesh_families({n: s for n, s in solved.items() if n in HEADLINE and s.converged}, out,
                              decay_ranges, DISPLACEMENT_LEVEL_SET_BAND)
     cases: dict[str, Case | Failed] = {}
     for name, s in solved.items():

@@ -30,7 +30,6 @@ from fibrousx.studies import (
     error_bar,
     failures,
     family_members,
-    family_store,
     mesh_families,
     near,
     solve,
@@ -137,7 +136,7 @@ def reaches(groups: dict[str, list[Solved]], out) -> dict[str, Reach]:
     per point."""
     ends = {label: _ends(group) for label, group in groups.items()}
     finest = {s.name: s for pair in ends.values() for s in pair if s.converged}
-    members = family_members(finest, family_store(out))
+    members = family_members(finest, out)
     factors = gridconvergence.family(gridconvergence.FACTORS)
     curves = {}
     for label, group in groups.items():
@@ -197,7 +196,7 @@ def X_t_error_bars(done: dict[str, Solved], names, out) -> dict[str, GridConverg
     ``name`` of ``done`` among ``names`` (the families' coarser members in
     the reproduction's store, :func:`fibrousx.studies.family_store`)."""
     finest = {name: done[name] for name in dict.fromkeys(names) if done[name].converged}
-    families = mesh_families(finest, family_store(out), X_t, STRETCH_LEVEL_SET_BAND)
+    families = mesh_families(finest, out, X_t, STRETCH_LEVEL_SET_BAND)
     return {name: error_bar(bars, "X_t") for name, bars in families.items()}
 
 

@@ -26,17 +26,7 @@ import numpy as np
 from fibrousx import plotting
 from fibrousx.gridconvergence import DISPLACEMENT_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, value
-from fibrousx.studies import (
-    Solved,
-    error_bar,
-    failures,
-    family_store,
-    mesh_families,
-    near,
-    solve,
-    study_file,
-    sweep_cases,
-)
+from fibrousx.studies import Solved, error_bar, failures, mesh_families, near, solve, study_file, sweep_cases
 from fibrousx.studies.fig2 import Field, radial_displacement_field
 
 
@@ -114,7 +104,7 @@ def compute(out, quick=False) -> Result:
     best = {k: [i for i, v in enumerate(values) if v is X_c_largest[k]][:1] for k, values in Xc.items()}
     estimated = sorted((material, i) for material, values in Xc.items()  # the thinnest, the thickest, the largest
                        for i in {0, len(values) - 1, *best[material]} if done[names[material][i]].converged)
-    families = mesh_families({names[m][i]: done[names[m][i]] for m, i in estimated}, family_store(out), X_c,
+    families = mesh_families({names[m][i]: done[names[m][i]] for m, i in estimated}, out, X_c,
                              DISPLACEMENT_LEVEL_SET_BAND)
     for material, i in estimated:
         errors[material][i] = error_bar(families[names[material][i]], "X_c")

@@ -23,7 +23,7 @@ import numpy as np
 from fibrousx import compat, gridconvergence, measures, plotting
 from fibrousx.gridconvergence import GridConvergence
 from fibrousx.results import Failed, StudyResult, Value, value
-from fibrousx.studies import Solved, failures, family_store, mesh_families, solve, study_file
+from fibrousx.studies import Solved, failures, mesh_families, solve, study_file
 
 #: the critical stretch of the fibrous pairs ([measures] lambda_c of fig6.toml): aligned where λ_max ≥ λc
 LAMBDA_C = 1.04
@@ -192,7 +192,7 @@ def compute(out, quick=False) -> Result:
     (r, z), P1 in 3D)."""
     study = study_file("fig6", quick)
     solved = solve(study, out, extract=field, measures=line_measures)
-    families = mesh_families({n: s for n, s in solved.items() if s.converged}, family_store(out), line,
+    families = mesh_families({n: s for n, s in solved.items() if s.converged}, out, line,
                              gridconvergence.BAND, measures=line_measures)
     pairs: dict[str, Pair | Failed] = {}
     for name, s in solved.items():

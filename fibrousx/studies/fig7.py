@@ -21,7 +21,7 @@ from fibrousx import curves, plotting, pointwise
 from fibrousx.gridconvergence import DISPLACEMENT_LEVEL_SET_BAND, GridConvergence
 from fibrousx.materials import NeoHookean, PrincipalExponential
 from fibrousx.results import Failed, StudyResult, Value, value
-from fibrousx.studies import error_bar, failures, family_store, mesh_families, solve, study_file
+from fibrousx.studies import error_bar, failures, mesh_families, solve, study_file
 from fibrousx.studies.fig2 import Field, decay_range, decay_ranges, radial_displacement_field
 from fibrousx.studies.fig5 import X_c
 
@@ -74,14 +74,14 @@ def compute(out, quick=False) -> Result:
     if matrix.converged:
         X, u = (np.asarray(matrix.measures["profile_r"][k]) for k in ("X_over_R", "u_over_u0"))
         u10, range10 = float(np.interp(10.0, X, u)), decay_range(X, u, 0.1)
-        range10_error = error_bar(mesh_families({"matrix": matrix}, family_store(out), decay_ranges,
+        range10_error = error_bar(mesh_families({"matrix": matrix}, out, decay_ranges,
                                                 DISPLACEMENT_LEVEL_SET_BAND)["matrix"], "range_10_percent")
     Xc: Value = substrate.failure
     sX = su = None
     if substrate.converged:
         Xc = value(substrate.measures["X_c_over_R"])
         sX, su = (np.asarray(substrate.measures["profile_surface"][k]) for k in ("X_over_R", "u_over_u0"))
-        Xc_error = error_bar(mesh_families({"substrate": substrate}, family_store(out), X_c,
+        Xc_error = error_bar(mesh_families({"substrate": substrate}, out, X_c,
                                            DISPLACEMENT_LEVEL_SET_BAND)["substrate"], "X_c")
     return Result(quick=quick, material=material, strain=STRAIN, total_stress=total, bulk_stress=bulk,
                   fibre_stress=fibre,
