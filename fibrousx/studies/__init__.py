@@ -112,7 +112,9 @@ def family_store(out) -> Path:
     ``out`` are kept: ``mesh_family`` beside ``out``, which one reproduction
     shares among its studies (``fibrousx reproduce`` writes each into
     ``OUT/<study>``), so that a case two studies share is solved once (Fig.
-    3's α = 2/3, β = 1 at 55 % is Fig. 4's reference)."""
+    3's α = 2/3, β = 1 at 55 % is Fig. 4's reference).  Its ``sweep.log``
+    gathers every study's member runs; its ``table.csv`` lists the last
+    study's members."""
     return Path(out).absolute().parent / "mesh_family"
 
 
