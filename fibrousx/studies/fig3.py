@@ -145,8 +145,11 @@ def reaches(groups: dict[str, list[Solved]], out) -> dict[str, Reach]:
         if first is None or last is None:
             curves[label] = curve
             continue
-        if isinstance(first, Failed) or isinstance(last, Failed):
-            curves[label] = dataclasses.replace(curve, gain_error=first if isinstance(first, Failed) else last)
+        if isinstance(first, Failed):
+            curves[label] = dataclasses.replace(curve, gain_error=first)
+            continue
+        if isinstance(last, Failed):
+            curves[label] = dataclasses.replace(curve, gain_error=last)
             continue
         pairs = [(X_t(a)["X_t"], X_t(b)["X_t"]) for a, b in zip(first, last)]  # fine to coarse
         X_t_ends = gridconvergence.records([{"first": a, "last": b} for a, b in pairs], factors,
