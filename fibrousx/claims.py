@@ -37,10 +37,11 @@ bound.
 - ours "> v", paper "> P": reproduced if v ≥ P − tol (ours implies the
                           paper's), else not comparable;
 - a qualitative claim (``expect``, a condition on named values of ours):
-  judged at the values and at every corner of their box — value ± error
-  bar (``errors``, by name) for a value, v and ∞ for a bound "> v" —
-  reproduced if it holds at all of them, differs if at none, not
-  comparable if the error bars or bounds straddle it;
+  judged on the grid of their intervals — x − e, x and x + e for a value
+  with an error bar (``errors``, by name), v and ∞ for a bound "> v" —
+  reproduced if it holds at every point, differs if at none, not
+  comparable if the error bars or bounds straddle it (the midpoints
+  matter: a chain "a < b < c" may hold inside the box and at no corner);
 - our error bar larger than our value itself (a parameter the data do not
   identify): not comparable;
 - a value missing, NaN or from a failed case: not comparable.
@@ -241,16 +242,22 @@ def error_of(bar) -> float | None:
 
 
 def judge(expect: str, values: dict, errors: dict) -> str:
-    """The verdict of a qualitative claim: ``expect`` at ``values`` and at
-    every corner of their box: value ± its error bar (``errors``, name →
-    error bar; values without one stay as they are), a bound "> v" at v
-    and at ∞ (module docstring)."""
-    spans = {k: e for k, e in errors.items() if e is not None and isinstance(values.get(k), float)}
-    ends: dict[str, tuple] = {k: (values[k] - e, values[k] + e) for k, e in spans.items()}
-    ends.update({k: (v, Censored(v.bound, math.inf)) for k, v in values.items() if isinstance(v, Censored)})
-    corners = [{**values, **dict(zip(ends, choice))} for choice in itertools.product(*ends.values())]
+    """The verdict of a qualitative claim: ``expect`` on the grid of its
+    values' intervals (module docstring): each value it names at x − e, x
+    and x + e (``errors``, name → error bar; a value without one stays as
+    it is), a bound "> v" at v and at ∞.  The midpoints matter: a chain
+    "a < b < c" may hold inside the box and at no corner."""
     try:
-        held = {condition(expect, v) for v in [values, *corners]}
+        named = {n.id for n in ast.walk(ast.parse(expect, mode="eval")) if isinstance(n, ast.Name)}
+    except SyntaxError:
+        raise ClaimError(f"condition {expect!r} is not an expression") from None
+    levels: dict[str, tuple] = {k: (values[k] - e, values[k], values[k] + e) for k, e in errors.items()
+                                if k in named and e is not None and isinstance(values.get(k), float)}
+    levels.update({k: (v, Censored(v.bound, math.inf)) for k, v in values.items()
+                   if k in named and isinstance(v, Censored)})
+    try:
+        held = {condition(expect, {**values, **dict(zip(levels, point))})
+                for point in itertools.product(*levels.values())}
     except _Missing:
         return NOT_COMPARABLE
     return REPRODUCED if held == {True} else DIFFERS if held == {False} else NOT_COMPARABLE

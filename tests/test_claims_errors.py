@@ -17,9 +17,10 @@ def concentrations(G, k, eG, ek):
     def measure(mean, error):
         return {"mean": mean, "error": error}
 
+    eG, ek = (e if isinstance(e, tuple) else (e,) * 4 for e in (eG, ek))
     return {"networks": {"concentration": {
-        str(c): {"initial_modulus_kPa": measure(g, eG), "stretching_dominated_strain": measure(kk, ek),
-                 "knee_strain": measure(0.3, 0.01)} for c, g, kk in zip((2, 3, 4, 5), G, k)}}}
+        str(c): {"initial_modulus_kPa": measure(g, a), "stretching_dominated_strain": measure(kk, b),
+                 "knee_strain": measure(0.3, 0.01)} for c, g, kk, a, b in zip((2, 3, 4, 5), G, k, eG, ek)}}}
 
 
 @pytest.mark.parametrize("G, k, eG, ek, expected", [
@@ -39,3 +40,15 @@ def test_app_a_notes_read_the_error_bars_by_name():
     c = claims.evaluate(APP_A, concentrations((1e-3, 2e-3, 3e-3, 4e-3), (0.4, 0.3, 0.2, 0.1), 2e-3, 0.01))
     assert c.verdict == NOT_COMPARABLE
     assert any("(0.004 ± 0.002 kPa) is not resolved from 2 mg/ml's (0.001 ± 0.002 kPa)" in n for n in c.notes), c.notes
+
+
+def test_a_chain_that_holds_only_inside_the_box_is_not_comparable():
+    """The quick reproduction's App. A (3 seeds): G3 > G4 at the means, yet
+    within the seeds' 95 % intervals the whole chain holds at the grid
+    point (G2, G3, G4 + e, G5 + e; k2 + e, k3 + e, k4, k5): not comparable
+    (at the corners alone it failed everywhere: "differs")."""
+    G, eG = (0.000379, 0.0028, 0.00268, 0.0051), (0.0014, 0.008, 0.006, 0.0059)
+    k, ek = (0.304, 0.168, 0.205, 0.125), (0.29, 0.4, 0.29, 0.19)
+    assert claims.evaluate(APP_A, concentrations(G, k, eG, ek)).verdict == NOT_COMPARABLE
+    narrow = concentrations(G, k, tuple(e / 100 for e in eG), tuple(e / 100 for e in ek))
+    assert claims.evaluate(APP_A, narrow).verdict == DIFFERS  # the swap beyond the bars
