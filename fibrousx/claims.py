@@ -15,18 +15,33 @@ family): the GCI where the sequence is in the asymptotic range, Roache's
 conservative error (safety factor 3 at the formal order) where it is not —
 the claim's row says which; a number censored on some mesh of its family
 has no error bar (counts as 0; shown as a bound).  Other error bars (a
-fit's standard error, a histogram's half bin) are plain numbers.
+fit's standard error, the seeds' 95 % half-width) are plain numbers.
+
+Bounds.  A number is a value, or a lower bound ("> v": censored, where the
+level lies past the domain's boundary; a bound says only that the true
+value is at least v).  The paper's value is a lower bound ("> P",
+``paper_bound``) where the paper says so ("more than 20×") and where it is
+the size of the paper's own domain for that figure (Figs. 3–4: L/R = 20):
+a region the paper reads at the edge of its domain could reach further,
+as ours is censored there.  A careful referee then asks of a bound only
+what it can say: whether it contradicts the paper (the whole interval
+[v, ∞) lies beyond P + tol) or implies the paper's bound (v ≥ P − tol); a
+bound that admits the paper's value but cannot confirm it is *not
+comparable*, never *reproduced*, and never *differs* merely for being a
+bound.
 
 - ours x, paper P:        reproduced if |x − P| ≤ tol, else differs;
 - ours x, paper "> P":    reproduced if x ≥ P − tol, else differs;
 - ours "> v", paper P:    differs if v > P + tol (the bound excludes P),
-                          else not comparable (a bound cannot confirm a value);
-- ours "> v", paper "> P": reproduced if v ≥ P − tol, else not comparable;
+                          else not comparable (consistent, unconfirmed);
+- ours "> v", paper "> P": reproduced if v ≥ P − tol (ours implies the
+                          paper's), else not comparable;
 - a qualitative claim (``expect``, a condition on named values of ours):
-  reproduced if it holds, differs if not; where values carry error bars
-  (``errors``, by name) the condition is judged at the values and at every
-  corner of the box value ± error bar: reproduced if it holds at all of
-  them, differs if at none, not comparable if the error bars straddle it;
+  judged on the grid of their intervals — x − e, x and x + e for a value
+  with an error bar (``errors``, by name), v and ∞ for a bound "> v" —
+  reproduced if it holds at every point, differs if at none, not
+  comparable if the error bars or bounds straddle it (the midpoints
+  matter: a chain "a < b < c" may hold inside the box and at no corner);
 - our error bar larger than our value itself (a parameter the data do not
   identify): not comparable;
 - a value missing, NaN or from a failed case: not comparable.
@@ -220,21 +235,29 @@ def _say(text: str, names: dict) -> str:
                           if isinstance(v, float | Censored)})
 
 
-def _error(bar) -> float | None:
+def error_of(bar) -> float | None:
     """The error bar a record or a number gives (None: none, NaN, a failure)."""
     error = bar.error if isinstance(bar, GridConvergence) else bar
     return error if isinstance(error, float) and math.isfinite(error) else None
 
 
 def judge(expect: str, values: dict, errors: dict) -> str:
-    """The verdict of a qualitative claim: ``expect`` at ``values`` and at
-    every corner of the box ``values`` ± ``errors`` (name → error bar;
-    values without one, and bounds, stay as they are)."""
-    spans = {k: e for k, e in errors.items() if e is not None and isinstance(values.get(k), float)}
-    corners = [{**values, **{k: values[k] + sign * spans[k] for k, sign in zip(spans, signs)}}
-               for signs in itertools.product((-1.0, 1.0), repeat=len(spans))]
+    """The verdict of a qualitative claim: ``expect`` on the grid of its
+    values' intervals (module docstring): each value it names at x − e, x
+    and x + e (``errors``, name → error bar; a value without one stays as
+    it is), a bound "> v" at v and at ∞.  The midpoints matter: a chain
+    "a < b < c" may hold inside the box and at no corner."""
     try:
-        held = {condition(expect, v) for v in [values, *corners]}
+        named = {n.id for n in ast.walk(ast.parse(expect, mode="eval")) if isinstance(n, ast.Name)}
+    except SyntaxError:
+        raise ClaimError(f"condition {expect!r} is not an expression") from None
+    levels: dict[str, tuple] = {k: (values[k] - e, values[k], values[k] + e) for k, e in errors.items()
+                                if k in named and e is not None and isinstance(values.get(k), float)}
+    levels.update({k: (v, Censored(v.bound, math.inf)) for k, v in values.items()
+                   if k in named and isinstance(v, Censored)})
+    try:
+        held = {condition(expect, {**values, **dict(zip(levels, point))})
+                for point in itertools.product(*levels.values())}
     except _Missing:
         return NOT_COMPARABLE
     return REPRODUCED if held == {True} else DIFFERS if held == {False} else NOT_COMPARABLE
@@ -248,16 +271,18 @@ def evaluate(entry: dict, results: dict) -> Claim:
     ours = _value(results, study, entry["ours"]) if "ours" in entry else None
     bar = _at(results, study, entry["error"]) if "error" in entry else None
     convergence = bar if isinstance(bar, GridConvergence) else None
-    error = _error(bar)
+    error = error_of(bar)
     bars = {name: _at(results, study, path) for name, path in entry.get("errors", {}).items()}
+    value_errors = {k: error_of(b) for k, b in bars.items()}
     paper = entry.get("paper")
     paper = None if paper is None else float(paper)
     precision = float(entry.get("precision", 0.0))
     if "expect" in entry:
-        judged = judge(entry["expect"], values, {k: _error(b) for k, b in bars.items()})
+        judged = judge(entry["expect"], values, value_errors)
     else:
         judged = verdict(ours, paper, precision, error, entry.get("paper_bound"))
-    names = {**values, "ours": ours, "paper": paper, "error": error or 0.0, "precision": precision}
+    names = {**values, **{f"{k}_error": e for k, e in value_errors.items()}, "ours": ours, "paper": paper,
+             "error": error or 0.0, "precision": precision}
     notes = []
     for note in entry.get("note", []):
         try:

@@ -1,7 +1,9 @@
 """Error bars from mesh families in the claims and the report: the verdict
 policy on grid-convergence records (synthetic, no solves), their rows, the
 results format that stores them, and one small real family through the
-studies' runner."""
+studies' runner.  The shipped claims' error bars and verdicts on a real
+(quick) reproduction: tests/test_cli.py, beside the reproduction it runs
+once."""
 
 import dataclasses
 import json
@@ -106,22 +108,6 @@ def test_censored_and_failed_families_are_bounds_and_failures_not_numbers():
     assert claims.evaluate(ENTRY, {"toy": Toy(float("nan"), record([3.6, 3.64, 3.68]))}).verdict == NOT_COMPARABLE
 
 
-def test_the_shipped_claims_of_the_cell_studies_point_at_mesh_family_records():
-    """Every numeric claim of fig2–fig7 names an error path, and the studies'
-    result types hold grid-convergence records there."""
-    import typing
-
-    from fibrousx.studies import fig2, fig3, fig5
-
-    numeric = [e for e in claims.table() if e["study"] in ("fig2", "fig3", "fig4", "fig5", "fig6", "fig7")
-               and "ours" in e]
-    assert len(numeric) == 8 and all("error" in e for e in numeric)
-    hints = {"fig2": typing.get_type_hints(fig2.Case)["range_1_percent_error"],
-             "fig3": typing.get_type_hints(fig3.Result)["X_t_max_error"],
-             "fig5": typing.get_type_hints(fig5.Result)["X_c_largest_error"]}
-    assert all("GridConvergence" in str(h) for h in hints.values()), hints
-
-
 def test_a_result_with_error_bars_round_trips_and_an_older_format_is_refused(tmp_path):
     from fibrousx.studies import fig2
 
@@ -161,7 +147,7 @@ def test_a_real_family_of_a_sphere_gives_the_order_of_u_at_3R(tmp_path):
     """A sphere contracting by 10 % in a fibrous matrix (λc = 1.02, χ = 50,
     m = 30), box L = 10R with rollers, P2; the family h_cell, growth, h_max
     = (0.1, 0.2, 2) × (1, √2, 2) through the studies' runner
-    (:func:`fibrousx.studies.mesh_family`); u/u0 at 3R on the profile.
+    (:func:`fibrousx.studies.mesh_families`); u/u0 at 3R on the profile.
     Measured: values 0.510543, 0.510721, 0.511008 (fine to coarse), observed
     order 1.38 (asserted in [1.1, 1.7]: below P2's 3 for u, the fibres'
     switch at λc = 1.02 is a kink the coarse meshes do not resolve),
@@ -180,9 +166,10 @@ def test_a_real_family_of_a_sphere_gives_the_order_of_u_at_3R(tmp_path):
         prof = s.measures["profile_r"]
         return {"u": float(np.interp(3.0, prof["X_over_R"], prof["u_over_u0"]))}
 
-    rec = studies.mesh_family(finest, tmp_path / "family", u_at_3R, band=(1.0, 4.0))["u"]
+    rec = studies.mesh_families({"sphere": finest}, tmp_path / "study", u_at_3R, band=(1.0, 4.0))["sphere"]["u"]
     print(rec)
-    assert (tmp_path / "family" / "sphere" / "x2" / "results.json").exists()
+    member = studies.member_key(gc.scaled_case(d, 2.0))
+    assert (tmp_path / "mesh_family" / member / "results.json").exists()  # the store beside the study's folder
     assert rec.asymptotic and 1.1 < rec.order < 1.7  # measured 1.38
     assert rec.error < 1e-3  # measured 3.6e-4
     assert rec.values[0] < rec.values[1] < rec.values[2] and rec.extrapolated < rec.value  # monotone, from above

@@ -22,10 +22,21 @@ from pathlib import Path
 
 import numpy as np
 
-from fibrousx import compat, measures, plotting
-from fibrousx.gridconvergence import STRETCH_LEVEL_SET_BAND, GridConvergence
+from fibrousx import compat, gridconvergence, measures, plotting
+from fibrousx.gridconvergence import LEVEL_SET_FORMAL, STRETCH_LEVEL_SET_BAND, GridConvergence
 from fibrousx.results import Censored, Failed, StudyResult, Value, value
-from fibrousx.studies import Solved, error_bar, failures, mesh_family, near, solve, study_file, sweep_cases
+from fibrousx.studies import (
+    Solved,
+    error_bar,
+    failures,
+    family_members,
+    mesh_families,
+    near,
+    solve,
+    study_file,
+    sweep_cases,
+)
+from fibrousx.studies.fig2 import raw
 
 #: (α, β) of the panels a–d
 CORNERS = ((0.0, 0.0), (0.0, 1.0), (2 / 3, 0.0), (2 / 3, 1.0))
@@ -64,12 +75,15 @@ class Panel:
 
 @dataclasses.dataclass
 class Reach:
-    """X_t/R against the volume contraction for one group of cases."""
+    """X_t/R against the volume contraction for one group of cases, and the
+    curve's error bar: the gain's (the claim's number) from the mesh
+    families of the curve's two ends (:func:`reaches`)."""
 
     contraction: np.ndarray
     X_t: np.ndarray            # NaN where a case failed
-    X_t_error: np.ndarray | None
+    X_t_error: np.ndarray | None  # per point: at the two ends where their families were solved, NaN elsewhere
     gain: Value                # X_t at the largest contraction less X_t at the smallest
+    gain_error: GridConvergence | Failed | None = None  # the gain on each mesh of the ends' families
 
 
 def panel(s: Solved, title: str) -> Panel:
@@ -86,6 +100,21 @@ def lower(x: Value) -> float:
     return x if isinstance(x, float) else np.nan
 
 
+def _ends(solved: list[Solved]) -> tuple[Solved, Solved]:
+    """The cases of the smallest and the largest contraction."""
+    ordered = sorted(solved, key=lambda s: s.case["loading"]["volume_contraction"])
+    return ordered[0], ordered[-1]
+
+
+def gain(first: Value, last: Value) -> Value:
+    """X_t at the largest contraction less X_t at the smallest: a bound where
+    the last is one, None where the first is (a bound of the first bounds no
+    difference) or either is missing."""
+    if not isinstance(first, float) or not isinstance(last, float | Censored):
+        return None
+    return Censored(">", last.value - first) if isinstance(last, Censored) else last - first
+
+
 def reach(solved: list[Solved]) -> Reach:
     """The X_t/R curve of ``solved`` cases, ordered by contraction (a bound
     where the region reaches the boundary; the gain is then a bound too)."""
@@ -93,11 +122,45 @@ def reach(solved: list[Solved]) -> Reach:
                   value(s.measures["X_t_over_R"]) if s.converged else None) for s in solved)
     c = np.array([p[0] for p in pts])
     x = np.array([lower(p[1]) for p in pts])
-    first, last = pts[0][1], pts[-1][1]
-    gain: Value = None
-    if np.isfinite(x[[0, -1]]).all() and not isinstance(first, Censored):
-        gain = Censored(">", float(x[-1] - x[0])) if isinstance(last, Censored) else float(x[-1] - x[0])
-    return Reach(c, x, None, gain)
+    return Reach(c, x, None, gain(pts[0][1], pts[-1][1]))
+
+
+def reaches(groups: dict[str, list[Solved]], out) -> dict[str, Reach]:
+    """The curves of ``groups`` (label → cases) with their error bars: on
+    the mesh families of each curve's two ends (in the reproduction's store,
+    :func:`fibrousx.studies.family_store`), X_t's at the ends and the
+    gain's, the gain taken on each mesh of the two families alike (the same
+    size-field factor) and estimated as any other number (band
+    [0.5, 2] as X_t's).  Chosen over an error bar at every point: the
+    claims judge the gain, and two families per curve cost a third of one
+    per point."""
+    ends = {label: _ends(group) for label, group in groups.items()}
+    finest = {s.name: s for pair in ends.values() for s in pair if s.converged}
+    members = family_members(finest, out)
+    factors = gridconvergence.family(gridconvergence.FACTORS)
+    curves = {}
+    for label, group in groups.items():
+        curve = reach(group)
+        first, last = (members.get(s.name) for s in ends[label])
+        if first is None or last is None:
+            curves[label] = curve
+            continue
+        if isinstance(first, Failed):
+            curves[label] = dataclasses.replace(curve, gain_error=first)
+            continue
+        if isinstance(last, Failed):
+            curves[label] = dataclasses.replace(curve, gain_error=last)
+            continue
+        pairs = [(X_t(a)["X_t"], X_t(b)["X_t"]) for a, b in zip(first, last)]  # fine to coarse
+        X_t_ends = gridconvergence.records([{"first": a, "last": b} for a, b in pairs], factors,
+                                           STRETCH_LEVEL_SET_BAND, LEVEL_SET_FORMAL)
+        error = np.full(len(curve.contraction), np.nan)
+        error[[0, -1]] = [X_t_ends[k].error for k in ("first", "last")]
+        gains = [gain(value(a), value(b)) for a, b in pairs]
+        gain_error = None if any(g is None for g in gains) else gridconvergence.records(
+            [{"gain": raw(g)} for g in gains], factors, STRETCH_LEVEL_SET_BAND, LEVEL_SET_FORMAL)["gain"]
+        curves[label] = dataclasses.replace(curve, X_t_error=error, gain_error=gain_error)
+    return curves
 
 
 def contour_panels(study, out, select, title) -> dict[str, Panel]:
@@ -131,23 +194,18 @@ def X_t(s: Solved) -> dict:
     return {"X_t": s.measures["X_t_over_R"]}
 
 
-def X_t_error_bars(done: dict[str, Solved], out):
-    """name → X_t's error bar on the mesh family of case ``name`` of
-    ``done`` (families solved in ``out/mesh_family``, each once)."""
-    families: dict[str, dict | Failed] = {}
-
-    def bar(name):
-        if name not in families:
-            families[name] = mesh_family(done[name], Path(out) / "mesh_family", X_t, STRETCH_LEVEL_SET_BAND)
-        return error_bar(families[name], "X_t")
-
-    return bar
+def X_t_error_bars(done: dict[str, Solved], names, out) -> dict[str, GridConvergence | Failed]:
+    """name → X_t's error bar on the mesh family of each converged case
+    ``name`` of ``done`` among ``names`` (the families' coarser members in
+    the reproduction's store, :func:`fibrousx.studies.family_store`)."""
+    finest = {name: done[name] for name in dict.fromkeys(names) if done[name].converged}
+    families = mesh_families(finest, out, X_t, STRETCH_LEVEL_SET_BAND)
+    return {name: error_bar(bars, "X_t") for name, bars in families.items()}
 
 
-def with_error_bars(panels: dict[str, Panel], done: dict[str, Solved], bar) -> dict[str, Panel]:
+def with_error_bars(panels: dict[str, Panel], bars: dict) -> dict[str, Panel]:
     """The panels (by case) with X_t's error bar where their case converged."""
-    return {name: dataclasses.replace(p, X_t_error=bar(name)) if done[name].converged else p
-            for name, p in panels.items()}
+    return {name: dataclasses.replace(p, X_t_error=bars[name]) if name in bars else p for name, p in panels.items()}
 
 
 def compute(out, quick=False) -> Result:
@@ -170,27 +228,27 @@ def compute(out, quick=False) -> Result:
             j = int(np.argmin(np.abs(beta - s.overrides["loading.beta"])))
             x = value(s.measures["X_t_over_R"])
             table[i, j], bounded[i, j], at[i, j] = lower(x), isinstance(x, Censored), s.name
-    bar = X_t_error_bars(done, out)
-    corners = with_error_bars(corners, done, bar)
     curves_study = study_file("fig3f", quick)
     curves = sweep_cases(curves_study, out / "fig3f")
-    contraction = {}
-    for a, b in CORNERS:
-        group = [s for s in curves.values() if near(s.overrides["geometry.alpha"], a)
-                 and near(s.overrides["loading.beta"], b)]
-        if group:
-            contraction[_title(a, b)] = reach(group)
+    groups = {_title(a, b): [s for s in curves.values() if near(s.overrides["geometry.alpha"], a)
+                             and near(s.overrides["loading.beta"], b)] for a, b in CORNERS}
+    contraction = reaches({label: group for label, group in groups.items() if group}, out)
     finite = np.isfinite(table)
     failed = {**failures(done), **{f"fig3f/{k}": v for k, v in failures(curves).items()}}
     X_t_min: Value = None
     X_t_max: Value = None
     X_t_min_error = X_t_max_error = None
+    ends: list[str] = []  # the cases of X_t_min and X_t_max
     if finite.any():
         lo = np.unravel_index(np.argmin(np.where(finite, table, np.inf)), table.shape)
         hi = np.unravel_index(np.argmax(np.where(finite, table, -np.inf)), table.shape)
         X_t_min = Censored(">", float(table[lo])) if bounded[lo] else float(table[lo])
         X_t_max = Censored(">", float(table[hi])) if bounded[hi] else float(table[hi])
-        X_t_min_error, X_t_max_error = bar(at[lo]), bar(at[hi])
+        ends = [at[lo], at[hi]]
+    bars = X_t_error_bars(done, [*corners, *ends], out)
+    corners = with_error_bars(corners, bars)
+    if ends:
+        X_t_min_error, X_t_max_error = bars[ends[0]], bars[ends[1]]
     return Result(quick=quick, corners=corners, alpha=alpha, beta=beta, X_t=table, X_t_bounded=bounded,
                   X_t_min=X_t_min, X_t_max=X_t_max, X_t_min_error=X_t_min_error, X_t_max_error=X_t_max_error,
                   contraction=contraction, failed=failed)
