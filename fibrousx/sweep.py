@@ -216,7 +216,7 @@ def _status(case_dir: Path):
         return None
 
 
-def _finished(case_dir: Path, d: dict) -> bool:
+def finished(case_dir: Path, d: dict) -> bool:
     """Whether the case has a final result for exactly these parameters."""
     res = _status(case_dir)
     return (bool(res) and res.get("status") in ("converged", "failed")
@@ -329,7 +329,7 @@ def run(study: dict, out, workers=None, ranks_per_case=None, fields=False) -> li
 
         def todo_list():  # one rank decides, so every rank runs the same cases
             atomic_write_text(out / "study.json", json.dumps(study, indent=2, default=str))
-            todo = [(name, d) for name, _, d in cases if not _finished(folders[name], d)]
+            todo = [(name, d) for name, _, d in cases if not finished(folders[name], d)]
             for name, _ in todo:  # said here, in sweep.log (a worker has no log before its run's)
                 remove_working_folders(folders[name])
             return todo

@@ -154,7 +154,7 @@ def family_members(finest: dict[str, Solved], out, factors=gridconvergence.FACTO
     store = family_store(out)
     if measures:
         for key, d in unique.items():
-            if not sweep._finished(store / key, d):
+            if not sweep.finished(store / key, d):
                 solve_case(key, "", {}, d, store / key, measures=measures)
     elif unique:  # every section of a member given whole: members of different cases share no base
         schema = {k: v for d in unique.values() for k, v in d.items() if k == "schema"}
