@@ -1,11 +1,14 @@
-"""What a field inversion costs per regularisation weight: L-BFGS
-iterations, forward solves, Jacobian assemblies and linear solves (beside
-one forward solve from rest at the estimate, the same load stepping), wall
-time, peak memory.
+"""What a field inversion costs per regularisation weight: optimiser
+iterations, forward solves, Jacobian assemblies and linear solves (all; of
+them the tangent-linear and adjoint solves; Gauss–Newton Hessian products),
+each beside one forward solve from rest at the estimate (the same load
+stepping), wall time, peak memory (ru_maxrss summed over ranks, at the end
+of each weight).
 
     stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --beads 300 --alpha 100 --max-iterations 5  # small
     stack/run mpirun -n 2 python3 benchmarks/bench_inverse_field.py --h 0.1 --h-max 0.5 --beads 2000  # ≈ 50 000 DOFs
     stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --alpha 1e-3      # one fixed weight
+    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --method lbfgs    # the other optimiser
 
 (inversion meshes: h 0.4 → 3 711 DOFs; h 0.1 with h_max 0.6 → 32 994, with 0.45 → 62 250.)
 The 3D octant (OctantCell, L = 6 R) of a prolate spheroid (α = 0.4),
@@ -18,14 +21,13 @@ discrepancy principle unless ``--alpha``).  The data come from the forward
 solver on a finer mesh (h and h_max × ``--data-refinement``, growth 0.3).  The
 inversion runs through :func:`fibrousx.inverse.field_inversion.invert_field`
 (the command's own path, checkpoints included) into a temporary folder.
-Times are wall seconds on rank 0; peak memory is ru_maxrss summed over ranks.
+Times are wall seconds on rank 0.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import resource
 import tempfile
 import time
 from pathlib import Path
@@ -34,7 +36,7 @@ import numpy as np
 from mpi4py import MPI
 
 from fibrousx.case import Case
-from fibrousx.inverse.field_inversion import invert_field
+from fibrousx.inverse.field_inversion import invert_field, peak_memory_mb
 from fibrousx.inverse.model import BeadModel
 
 MATERIAL = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 10.0, "lambda_c": 1.04, "m": 5.0}
@@ -57,6 +59,7 @@ def main():
     p.add_argument("--noise", type=float, default=0.01)
     p.add_argument("--alpha", type=float, help="a fixed weight (default: the discrepancy principle)")
     p.add_argument("--max-iterations", type=int, default=200)
+    p.add_argument("--method", default="gauss-newton", help="gauss-newton (default) or lbfgs")
     args = p.parse_args()
     comm = MPI.COMM_WORLD
     say = print if comm.rank == 0 else (lambda *a, **k: None)
@@ -80,27 +83,28 @@ def main():
     comm.barrier()
     tic = time.perf_counter()
     res = invert_field(case(args.h, 0.5, args.h_max), folder / "beads.csv", folder / "out", alpha=args.alpha,
-                       max_iterations=args.max_iterations, comm=comm)
+                       max_iterations=args.max_iterations, method=args.method, comm=comm)
     seconds = time.perf_counter() - tic
-    memory = comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024
+    memory = peak_memory_mb(comm)
     if res["status"] != "converged":
         say(f"FAILED: {res.get('error')}")
         return 1
-    say(f"inversion: {res['dofs']} DOFs, {res['control_dofs']} control DOFs, {res['bead_counts']['used']} beads, "
-        f"{comm.size} rank(s); {seconds:.1f} s in all; peak memory {memory:.0f} MB")
+    say(f"inversion ({args.method}): {res['dofs']} DOFs, {res['control_dofs']} control DOFs, "
+        f"{res['bead_counts']['used']} beads, {comm.size} rank(s); {seconds:.1f} s in all; peak memory {memory:.0f} MB")
     ref = res["forward_solve_from_rest"]
     say(f"one forward solve from rest: {ref['jacobian_assemblies']} Jacobian assemblies, "
         f"{ref['linear_solves']} linear solves, {ref['newton_iterations']} Newton iterations")
-    say(f"{'alpha':>10} {'chi2/N':>8} {'iters':>6} {'evals':>6} {'fwd':>5} {'J asm':>6} {'lin':>6} "
-        f"{'J asm/fwd':>9} {'lin/fwd':>8} {'s':>7}")
+    say(f"{'alpha':>10} {'chi2/N':>8} {'iters':>6} {'fwd':>5} {'Newton':>6} {'J asm':>6} {'lin':>6} {'tang':>5} "
+        f"{'adj':>5} {'Hv':>5} {'J asm/fwd':>9} {'lin/fwd':>8} {'s':>7} {'MB':>6}")
     n = 3 * res["bead_counts"]["used"]
     for e in res["alpha"]["path"]:
         c = e["counts"]
-        say(f"{e['alpha']:10.4g} {e['chi2'] / n:8.4f} {e['iterations']:6d} {e['evaluations']:6d} "
-            f"{c['forward_solves']:5d} {c['jacobian_assemblies']:6d} {c['linear_solves']:6d} "
+        say(f"{e['alpha']:10.4g} {e['chi2'] / n:8.4f} {e['iterations']:6d} {c['forward_solves']:5d} "
+            f"{c['newton_iterations']:6d} {c['jacobian_assemblies']:6d} {c['linear_solves']:6d} "
+            f"{c.get('tangent_solves', 0):5d} {c.get('adjoint_solves', 0):5d} {c.get('hessian_products', 0):5d} "
             f"{c['jacobian_assemblies'] / ref['jacobian_assemblies']:9.1f} "
             f"{c['linear_solves'] / ref['linear_solves']:8.1f} "
-            f"{e['seconds']:7.1f}")
+            f"{e['seconds']:7.1f} {e['peak_memory_mb']:6.0f}")
     say(f"chosen α = {res['alpha']['value']:.4g} ({res['alpha']['criterion']}); drift "
         + ", ".join(f"{k} = {v:.4g}" for k, v in res["drift"].items()) + f" (truth {TRUTH[2:].tolist()})")
     if comm.rank == 0:

@@ -204,8 +204,10 @@ def add_arguments(parser):
     parser.add_argument("--rotation", action="store_true", help="fit a small rotation of the bead stage too")
     parser.add_argument("--alpha", type=float, help="field control: the regularisation weight (default: the "
                         "discrepancy principle with per-bead uncertainties, else the L-curve)")
-    parser.add_argument("--max-iterations", type=int, default=200, help="field control: L-BFGS iterations per "
+    parser.add_argument("--max-iterations", type=int, default=200, help="field control: optimiser iterations per "
                         "weight (default 200)")
+    parser.add_argument("--method", help="field control: the optimiser, gauss-newton (trust-region Gauss-Newton-CG, "
+                        "the default) or lbfgs (L-BFGS-B)")
     parser.add_argument("--resume", action="store_true", help="field control: continue an interrupted inversion "
                         "from its checkpoint beside --out")
     parser.add_argument("--out", help="output folder (default output/<case name>-inverse)")
@@ -228,9 +230,10 @@ def main(args):
                             "displacement and the drift only; use --control parametric")
         results = invert_field(case, args.beads, out, units=args.units, case_units=args.case_units,
                                rotation=args.rotation, alpha=args.alpha, max_iterations=args.max_iterations,
-                               resume=args.resume)
+                               resume=args.resume, **({"method": args.method} if args.method else {}))
     else:
-        for flag, given in (("--alpha", args.alpha is not None), ("--resume", args.resume)):
+        for flag, given in (("--alpha", args.alpha is not None), ("--resume", args.resume),
+                            ("--method", args.method is not None)):
             if given:
                 raise UserError(f"{flag} belongs to the field control: add --control field")
         results = invert(case, args.beads, out, units=args.units, case_units=args.case_units, material=material,

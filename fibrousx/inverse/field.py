@@ -166,30 +166,105 @@ class FieldModel(BeadModel):
         data, reg, r = self.terms(m, beads, drift)
         return data + self.alpha * reg, r
 
-    def gradient(self, m, beads, drift=None):
-        """dJ/dm, a DOF array nonzero on the control DOFs only (module docstring)."""
+    def reach(self, p):
+        """:meth:`BeadModel.reach`; a failed solve leaves the Jacobian of
+        some iterate in the solver's matrix, so that it must be assembled
+        again at the converged state (:meth:`linearise`)."""
+        try:
+            super().reach(p)
+        except ForwardFailure:
+            self._jacobian_current = False
+            raise
+
+    def restore(self, m, u):
+        """The model back at a converged state it held (interface data m,
+        displacement DOF array u), without a solve."""
+        self._apply({"m": m})
+        self.problem.u.x.array[:] = u
+        self._accept({"m": np.array(m)})
+
+    def holds(self, m) -> bool:
+        """Whether the model's converged state is at the interface data m."""
+        same = self._p is not None and np.array_equal(self._p["m"], m)
+        return self.problem.mesh.mesh.comm.allreduce(same, op=MPI.LAND)
+
+    def linearise(self):
+        """Assemble the constrained Jacobian K at the converged state into
+        the solver's matrix, unless it is there already: the tangent-linear
+        and adjoint solves that follow (:meth:`tangent`, :meth:`adjoint`)
+        reuse it and the preconditioner (or factorisation) the first of them
+        builds."""
+        if self._jacobian_current:
+            return
         problem, solver = self.problem, self.problem.solver
-        _, r = self.misfit(m, beads, drift)
-        direct = self.sampler.transpose(np.einsum("nij,ni->nj", self.map.Q, r))
-        A = solver.A
-        A.zeroEntries()
-        dolfinx.fem.petsc.assemble_matrix(A, solver.J, bcs=problem.bcs)
-        A.assemble()
+        solver.A.zeroEntries()
+        dolfinx.fem.petsc.assemble_matrix(solver.A, solver.J, bcs=problem.bcs)
+        solver.A.assemble()
         self.counts["jacobian_assemblies"] += 1
         self._jacobian_current = True
+
+    def _solve(self, b, x, kind):
+        """x ← K⁻¹ b with the solver's KSP and the matrix :meth:`linearise`
+        assembled (counted as a linear solve of ``kind``)."""
+        ksp = self.problem.solver.snes.getKSP()
+        ksp.solve(b, x)
+        self.counts["linear_solves"] += 1
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        if ksp.getConvergedReason() <= 0:
+            raise ForwardFailure(f"the {kind.replace('_', ' ')[:-1]} did not converge (KSP reason "
+                                 f"{ksp.getConvergedReason()})")
+
+    def tangent(self, v):
+        """(du/dm) v at the beads (n, 3, units of R) for interface data v: the
+        tangent-linear solve K w = 0 with w = v on Γ (zero on the other
+        constraints) at the linearised state."""
+        self.linearise()
+        solver = self.problem.solver
+        b, w = solver.b.duplicate(), solver.b.duplicate()
+        self._lifting(v, b)
+        self._solve(b, w, "tangent_solves")
+        f = dolfinx.fem.Function(self.problem.V)
+        w.copy(f.x.petsc_vec)
+        f.x.scatter_forward()
+        b.destroy()
+        w.destroy()
+        return self.map.displacement(self.sampler.values(f))
+
+    def adjoint(self, r):
+        """(du/dm)ᵀ applied to the bead vector r (n, 3, r/σ² of
+        :meth:`terms` for the misfit's gradient): (Sᵀ r)_c − (K λ)_c with
+        K_ff λ_f = (Sᵀ r)_f (module docstring), a DOF array nonzero on the
+        control DOFs only."""
+        self.linearise()
+        problem, solver = self.problem, self.problem.solver
+        direct = self.sampler.transpose(np.einsum("nij,ni->nj", self.map.Q, r))
         b = solver.b.duplicate()
         direct.petsc_vec.copy(b)
         compat.set_bc(b, problem.bcs, None, 0.0)  # zero on every constrained DOF
-        ksp = solver.snes.getKSP()
         lam = self._lam
-        ksp.solve(b, lam.x.petsc_vec)
-        self.counts["linear_solves"] += 1
+        self._solve(b, lam.x.petsc_vec, "adjoint_solves")
         b.destroy()
         lam.x.scatter_forward()
-        reaction = self._vector(self._reaction)
-        grad = direct.array - reaction + self.alpha * self._vector(self._regulariser_gradient)
-        grad[~self.control] = 0.0
-        return grad
+        out = direct.array - self._vector(self._reaction)
+        out[~self.control] = 0.0
+        return out
+
+    def regulariser_gradient(self, m):
+        """d(½ ∫_Γ |∇_Γ m|²)/dm, linear in m (a DOF array, no solve): also
+        the regulariser's Hessian applied to m."""
+        saved = self.g.x.array.copy()
+        self.g.x.array[:] = m
+        try:
+            out = self._vector(self._regulariser_gradient)
+        finally:
+            self.g.x.array[:] = saved
+        out[~self.control] = 0.0
+        return out
+
+    def gradient(self, m, beads, drift=None):
+        """dJ/dm, a DOF array nonzero on the control DOFs only (module docstring)."""
+        _, r = self.misfit(m, beads, drift)
+        return self.adjoint(r) + self.alpha * self.regulariser_gradient(m)
 
     def drift_gradient(self, r):
         """dJ/d(t, ω) from r/σ² of :meth:`terms` (module docstring)."""
@@ -302,73 +377,103 @@ TRIAL_PENALTY, MAX_FAILED_TRIALS = 1e3, 5
 FTOL, GTOL = 1e-10, 1e-8
 
 
+class ScaledMisfit:
+    """J(m, t, ω) (module docstring) at the model's α as a function of the
+    optimiser's variables z = (√w m, t, ω) / :data:`FIRST_STEP` on the
+    control DOFs (w the lumped surface mass of each, :class:`Controls`:
+    one global vector, the same on every rank), so that the Euclidean
+    gradient in z is the lumped Riesz gradient and an iteration does not
+    depend on the surface mesh's spacing: the glue between the model and a
+    scipy optimiser (:func:`fit_field`,
+    :func:`fibrousx.inverse.gauss_newton.fit_gauss_newton`).  Starts from
+    ``m0`` (a DOF array; by default the case's affine contraction) and
+    ``drift0`` (zero); the first point is reached by load stepping, a
+    trial point by Newton from the last converged state, and a trial whose
+    forward solve fails gets the value :data:`TRIAL_PENALTY` (|J| + 1) at
+    the last point evaluated, so that the optimiser steps back (more than
+    :data:`MAX_FAILED_TRIALS` in a row end the fit)."""
+
+    def __init__(self, model, beads, m0=None, drift0=None, controls=None, log=None, on_iteration=None):
+        self.model, self.beads, self.log, self.on_iteration = model, beads, log, on_iteration
+        self.controls = controls = controls or Controls(model)
+        self.nd = nd = len(model.nuisance)
+        self.scale = np.concatenate([np.sqrt(controls.gather(model.lumped_mass())), np.ones(nd)]) / FIRST_STEP
+        self.base = model.affine(model.case.contraction) if m0 is None else np.array(m0, dtype=float)
+        self.drift0 = np.zeros(nd) if drift0 is None else np.asarray(drift0, dtype=float)
+        self.history, self.evaluations, self.failed = [], 0, 0
+        self.last: dict = {}
+
+    def split(self, z):
+        """(m as a DOF array, the drift) at z."""
+        x = z / self.scale
+        return self.controls.scatter(x[:self.controls.size], self.base), x[self.controls.size:]
+
+    def start(self):
+        """z at the start (each component of m within ±:data:`MAX_DISPLACEMENT`)."""
+        m = np.clip(self.controls.gather(self.base), -MAX_DISPLACEMENT, MAX_DISPLACEMENT)
+        return np.concatenate([m, self.drift0]) * self.scale
+
+    def objective(self, z):
+        """(J, dJ/dz) at z: one forward solve (none if the model is there),
+        one Jacobian assembly and one adjoint solve."""
+        if np.array_equal(z, self.last.get("z")):
+            return self.last["terms"][0], self.last["grad"]
+        model = self.model
+        m, d = self.split(z)
+        model.load_stepping = "grad" not in self.last  # the first point is reached by load stepping, trials are not
+        try:
+            data, reg, r = model.terms(m, self.beads, d)
+        except ForwardFailure as exc:
+            self.failed += 1
+            if "grad" not in self.last or self.failed > MAX_FAILED_TRIALS:
+                raise
+            model.counts["failed_trials"] = model.counts.get("failed_trials", 0) + 1
+            if self.log:
+                self.log(f"a trial step failed ({exc}); the optimiser steps back")
+            return TRIAL_PENALTY * (abs(self.last["terms"][0]) + 1.0), self.last["grad"]
+        finally:
+            model.load_stepping = True
+        self.failed = 0
+        grad = np.concatenate([self.controls.gather(model.gradient(m, self.beads, d)),
+                               model.drift_gradient(r)]) / self.scale
+        self.evaluations += 1
+        self.last.update(z=z.copy(), terms=(data + model.alpha * reg, data, reg), grad=grad)
+        return data + model.alpha * reg, grad
+
+    def callback(self, z):
+        """Record the iterate z (J in the history, ``on_iteration``, the log)."""
+        if not np.array_equal(z, self.last.get("z")):
+            self.objective(z)
+        value, data, reg = self.last["terms"]
+        self.history.append(float(value))
+        if self.on_iteration:
+            self.on_iteration(len(self.history), *self.split(z), value, data, reg)
+        if self.log:
+            self.log(f"α = {self.model.alpha:.4g}, iteration {len(self.history)}: J = {value:.6g} "
+                     f"(½χ² = {data:.6g}, ½∫|∇m|² = {reg:.4g})")
+
+    def result(self, sol) -> dict:
+        """What :func:`fit_field` returns, from scipy's result ``sol``."""
+        m, d = self.split(sol.x)
+        data, reg, _ = self.model.terms(m, self.beads, d)
+        return {"m": m, "drift": d, "data": data, "regularisation": reg, "misfit_history": self.history,
+                "iterations": int(sol.nit), "evaluations": self.evaluations, "success": bool(sol.success),
+                "message": str(sol.message), "counts": dict(self.model.counts)}
+
+
 def fit_field(model, beads, m0=None, drift0=None, max_iterations=200, log=None, on_iteration=None,
               controls=None) -> dict:
     """Minimise J(m, t, ω) (module docstring) at the model's α over the
-    control DOFs and the drift with L-BFGS-B (scipy), each component of m
-    within ±:data:`MAX_DISPLACEMENT`, in the variables z = (√w m, t, ω) /
-    :data:`FIRST_STEP`, w the lumped surface mass of each control DOF, so
-    that the Euclidean gradient in z is the lumped Riesz gradient and the
-    iteration does not depend on the surface mesh's spacing.  The vector is
-    global (:class:`Controls`): every rank runs the same iteration.  Starts
-    from ``m0`` (a DOF array; by default the case's affine contraction) and
-    ``drift0`` (zero); a line-search trial whose Newton fails from the last
-    converged state is stepped back from (:data:`TRIAL_PENALTY`); ``on_iteration(k, m, drift, J, ½χ², ½∫|∇_Γ m|²)``
-    after each iteration.  Returns m, the drift, ½χ², ½∫|∇_Γ m|², the misfit history
-    (J per iteration) and the counts."""
+    control DOFs and the drift with L-BFGS-B (scipy) in the variables of
+    :class:`ScaledMisfit` (starting point, failed trials), each component
+    of m within ±:data:`MAX_DISPLACEMENT`; ``on_iteration(k, m, drift, J,
+    ½χ², ½∫|∇_Γ m|²)`` after each iteration.  Returns m, the drift, ½χ²,
+    ½∫|∇_Γ m|², the misfit history (J per iteration) and the counts."""
     from scipy.optimize import minimize
 
-    controls = controls or Controls(model)
-    nd = len(model.nuisance)
-    scale = np.concatenate([np.sqrt(controls.gather(model.lumped_mass())), np.ones(nd)]) / FIRST_STEP
-    base = model.affine(model.case.contraction) if m0 is None else np.array(m0, dtype=float)
-    drift = np.zeros(nd) if drift0 is None else np.asarray(drift0, dtype=float)
-    history, evaluations, failed = [], [0], [0]
-    last: dict = {}
-
-    def split(z):
-        x = z / scale
-        return controls.scatter(x[:controls.size], base), x[controls.size:]
-
-    def objective(z):
-        m, d = split(z)
-        model.load_stepping = "grad" not in last  # the first point is reached by load stepping, trials are not
-        try:
-            data, reg, r = model.terms(m, beads, d)
-        except ForwardFailure as exc:
-            failed[0] += 1
-            if "grad" not in last or failed[0] > MAX_FAILED_TRIALS:
-                raise
-            model.counts["failed_trials"] = model.counts.get("failed_trials", 0) + 1
-            if log:
-                log(f"a trial step failed ({exc}); the line search steps back")
-            return TRIAL_PENALTY * (abs(last["terms"][0]) + 1.0), last["grad"]
-        failed[0] = 0
-        grad = np.concatenate([controls.gather(model.gradient(m, beads, d)), model.drift_gradient(r)]) / scale
-        evaluations[0] += 1
-        last.update(z=z.copy(), terms=(data + model.alpha * reg, data, reg), grad=grad)
-        return data + model.alpha * reg, grad
-
-    def callback(z):
-        if not np.array_equal(z, last.get("z")):
-            objective(z)
-        value, data, reg = last["terms"]
-        history.append(float(value))
-        if on_iteration:
-            on_iteration(len(history), *split(z), value, data, reg)
-        if log:
-            log(f"α = {model.alpha:.4g}, iteration {len(history)}: J = {value:.6g} (½χ² = {data:.6g}, "
-                f"½∫|∇m|² = {reg:.4g})")
-
-    start = np.concatenate([np.clip(controls.gather(base), -MAX_DISPLACEMENT, MAX_DISPLACEMENT), drift]) * scale
-    box = [(-MAX_DISPLACEMENT * w, MAX_DISPLACEMENT * w) for w in scale[:controls.size]] + [(None, None)] * nd
-    try:
-        sol = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=box, callback=callback,
-                       options={"maxiter": max_iterations, "ftol": FTOL, "gtol": GTOL})
-    finally:
-        model.load_stepping = True
-    m, d = split(sol.x)
-    data, reg, _ = model.terms(m, beads, d)
-    return {"m": m, "drift": d, "data": data, "regularisation": reg, "misfit_history": history,
-            "iterations": int(sol.nit), "evaluations": evaluations[0], "success": bool(sol.success),
-            "message": str(sol.message), "counts": dict(model.counts)}
+    misfit = ScaledMisfit(model, beads, m0, drift0, controls, log, on_iteration)
+    scale, n = misfit.scale, misfit.controls.size
+    box = [(-MAX_DISPLACEMENT * w, MAX_DISPLACEMENT * w) for w in scale[:n]] + [(None, None)] * misfit.nd
+    sol = minimize(misfit.objective, misfit.start(), jac=True, method="L-BFGS-B", bounds=box,
+                   callback=misfit.callback, options={"maxiter": max_iterations, "ftol": FTOL, "gtol": GTOL})
+    return misfit.result(sol)

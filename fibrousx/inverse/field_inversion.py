@@ -1,6 +1,7 @@
 """One field inversion end to end (``fibrousx invert --control field``):
 the cell-surface displacement and the stage drift from the beads
-(:mod:`.field`), the regularisation weight by continuation
+(:mod:`.field`; the optimiser Gauss–Newton, :mod:`.gauss_newton`, or
+L-BFGS-B, :func:`.field.fit_field`), the regularisation weight by continuation
 (:mod:`.regularisation`), checkpointed every iteration (:mod:`.checkpoint`).
 
 The output folder follows :func:`fibrousx.inverse.command.in_folder` (a
@@ -12,7 +13,7 @@ before any mesh is built.
 
 Output folder: ``results.json`` (the case; bead counts; the chosen α, its
 criterion and the continuation's path (α, χ², ∫_Γ|∇_Γ m|², iterations, PDE
-work and seconds per α);
+work, seconds and peak memory per α); the method;
 the drift; the misfit history per iteration; per-bead residuals; the
 surface displacement's size; the surface forces, net force, contractility
 and force dipole (:mod:`fibrousx.tractions`); the cost in PDE work beside
@@ -29,9 +30,9 @@ unit times length unit squared).
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
+import resource
 import time
 from pathlib import Path
 
@@ -44,32 +45,23 @@ from fibrousx.inverse.beads import Beads
 from fibrousx.inverse.command import FILES as PARAMETRIC_FILES
 from fibrousx.inverse.command import cost_beside_a_forward_solve, drop_outside_mesh, in_folder, load, plots
 from fibrousx.inverse.field import Controls, FieldModel, fit_field
+from fibrousx.inverse.gauss_newton import fit_gauss_newton
 from fibrousx.inverse.model import ForwardFailure, InverseError
 from fibrousx.inverse.regularisation import TAU, choose, first_weight, is_refinement, next_weight
-from fibrousx.run import agree
+from fibrousx.run import agree, displacement_in_user_units, write_vtx
 
 log = logging.getLogger(__name__)
 
 #: What a field inversion writes into its folder.
 FILES = (*PARAMETRIC_FILES, "lcurve.png", "misfit.png", "tractions.bp")
+#: The optimisers of ``--method`` (the first the default: the cheaper one measured).
+METHODS = {"gauss-newton": fit_gauss_newton, "lbfgs": fit_field}
 
 
 def in_model_units(beads, R) -> Beads:
     """``beads`` with lengths in units of R (the model's)."""
     return Beads(beads.x / R, beads.u / R, None if beads.sigma is None else beads.sigma / R, beads.lines, "R",
                  beads.source)
-
-
-@contextlib.contextmanager
-def user_lengths(problem):
-    """The mesh's coordinates in the user's length unit while the block runs."""
-    x = problem.mesh.mesh.geometry.x
-    reference = x.copy()
-    x *= problem.units.length
-    try:
-        yield
-    finally:
-        x[:] = reference
 
 
 def surface_forces(problem):
@@ -83,18 +75,9 @@ def surface_forces(problem):
 
 
 def write_fields(problem, work, forces, traction):
-    """displacement.bp (u and the nodal forces) and tractions.bp (VTX)."""
-    import dolfinx.io
-
-    u = problem.u.copy()
-    u.name = "displacement"
-    u.x.array[:] *= problem.units.length
-    mesh = problem.mesh.mesh
-    with user_lengths(problem):
-        with dolfinx.io.VTXWriter(mesh.comm, str(work / "displacement.bp"), [u, forces], engine="BP4") as w:
-            w.write(0.0)
-        with dolfinx.io.VTXWriter(mesh.comm, str(work / "tractions.bp"), [traction], engine="BP4") as w:
-            w.write(0.0)
+    """displacement.bp (u and the nodal forces) and tractions.bp (VTX, :func:`fibrousx.run.write_vtx`)."""
+    write_vtx(problem, work, {"displacement.bp": [displacement_in_user_units(problem), forces],
+                              "tractions.bp": [traction]})
 
 
 def field_plots(out, results):
@@ -130,7 +113,7 @@ def field_plots(out, results):
         idx = [i for i, h in enumerate(history) if h["alpha"] == a]
         ax.semilogy(idx, [history[i]["J"] for i in idx], "-", color=f"C{k % 10}", label=f"α = {a:.2g}")
         ax.semilogy(idx, [history[i]["chi2"] / 2 for i in idx], ":", color=f"C{k % 10}")
-    ax.set(xlabel="L-BFGS iteration (all weights)", ylabel="J (solid), ½χ² (dotted)")
+    ax.set(xlabel=f"{results['method']} iteration (all weights)", ylabel="J (solid), ½χ² (dotted)")
     ax.legend(fontsize=6, ncol=2)
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
@@ -138,7 +121,14 @@ def field_plots(out, results):
     plt.close(fig)
 
 
-def check_options(alpha, max_iterations):
+def peak_memory_mb(comm) -> float:
+    """The peak resident memory so far, summed over the ranks (MB)."""
+    return comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024
+
+
+def check_options(alpha, max_iterations, method):
+    if method not in METHODS:
+        raise InverseError(f"--method {method}: choose from {', '.join(METHODS)}")
     if alpha is not None and not (math.isfinite(alpha) and alpha >= 0):
         raise InverseError(f"--alpha {alpha:g}: the regularisation weight must be a finite number ≥ 0")
     if max_iterations < 1:
@@ -146,10 +136,11 @@ def check_options(alpha, max_iterations):
 
 
 def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation=False, alpha=None,
-                 max_iterations=200, resume=False, comm=MPI.COMM_WORLD) -> dict:
+                 max_iterations=200, resume=False, method="gauss-newton", comm=MPI.COMM_WORLD) -> dict:
     """Fit the cell-surface displacement of ``case`` and the stage drift to
-    the beads of ``beads_path`` (module docstring); returns the results."""
-    check_options(alpha, max_iterations)
+    the beads of ``beads_path`` (module docstring) with the optimiser
+    ``method`` (:data:`METHODS`); returns the results."""
+    check_options(alpha, max_iterations, method)
     out = Path(out)
     beads, names, counts = load(case, beads_path, units, case_units, (), rotation, control="field")
     key = checkpoint.fingerprint(case, beads, {"rotation": rotation, "alpha": alpha})
@@ -157,13 +148,13 @@ def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation
     if resume:
         agree(comm, lambda: checkpoint.check(where, key), root_only=True)
     results = {"case": case.parameters(), "control": "field", "beads_file": str(beads_path), "length_unit": beads.unit,
-               "bead_counts": counts, "status": "running"}
+               "bead_counts": counts, "method": method, "status": "running"}
 
     def body(work):
         model = FieldModel(case, beads.x, rotation=rotation, comm=comm)
         try:
             used = drop_outside_mesh(model, beads, counts)
-            _continue(model, in_model_units(used, model.R), used, alpha, max_iterations,
+            _continue(model, in_model_units(used, model.R), used, alpha, max_iterations, METHODS[method],
                       resume, key, where, results, work, comm)
         finally:
             model.destroy()
@@ -174,7 +165,7 @@ def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation
     return results
 
 
-def _continue(model, scaled, used, alpha, max_iterations, resume, key, where, results, work, comm):
+def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, where, results, work, comm):
     """The continuation in α from the start or the checkpoint, then the outputs."""
     name = model.case.name
     R = model.R
@@ -223,7 +214,7 @@ def _continue(model, scaled, used, alpha, max_iterations, resume, key, where, re
 
         before, tic = dict(model.counts), time.perf_counter()
         try:
-            fitted = fit_field(model, scaled, m0, d0, max(max_iterations - done, 1), on_iteration=on_iteration,
+            fitted = fit(model, scaled, m0, d0, max(max_iterations - done, 1), on_iteration=on_iteration,
                                controls=controls, log=lambda text: log.info("[%s] %s", name, text))
         except ForwardFailure as exc:
             it = history[-1]["iteration"] + 1 if history and history[-1]["alpha"] == a else done + 1
@@ -233,7 +224,7 @@ def _continue(model, scaled, used, alpha, max_iterations, resume, key, where, re
                  "iterations": done + fitted["iterations"], "evaluations": fitted["evaluations"],
                  "success": fitted["success"], "message": fitted["message"], "refinement": refinement,
                  "counts": {k: v - before.get(k, 0) for k, v in model.counts.items()},
-                 "seconds": time.perf_counter() - tic}
+                 "seconds": time.perf_counter() - tic, "peak_memory_mb": peak_memory_mb(comm)}
         path.append(entry)
         ms.append(controls.gather(fitted["m"]))
         drifts.append(fitted["drift"])
