@@ -290,7 +290,6 @@ def write_fields(problem, out: Path, lambda_c):
     """VTX files: the displacement and per-cell fibre fields, in the user's units."""
     import dolfinx
     import dolfinx.fem
-    import dolfinx.io
 
     from fibrousx import compat
     from fibrousx.stress import cauchy
@@ -319,17 +318,30 @@ def write_fields(problem, out: Path, lambda_c):
         f.x.array.reshape(-1, bs)[V.dofmap.list[:n, 0]] = np.asarray(values).reshape(n, bs)
         f.x.scatter_forward()
         functions.append(f)
+    write_vtx(problem, out, {"displacement.bp": [displacement_in_user_units(problem)], "cells.bp": functions})
+
+
+def displacement_in_user_units(problem):
+    """A copy of the displacement Function in the user's length unit."""
     u = problem.u.copy()
     u.name = problem.u.name
     u.x.array[:] *= problem.units.length
+    return u
+
+
+def write_vtx(problem, out: Path, files: dict):
+    """VTX files ``out / name`` of the Functions ``files[name]``, with the
+    mesh in the user's length unit while writing."""
+    import dolfinx.io
+
+    mesh = problem.mesh.mesh
     x = mesh.geometry.x
     reference = x.copy()
-    x *= problem.units.length  # the mesh in the user's unit while writing
+    x *= problem.units.length
     try:
-        with dolfinx.io.VTXWriter(mesh.comm, str(out / "displacement.bp"), [u], engine="BP4") as w:
-            w.write(0.0)
-        with dolfinx.io.VTXWriter(mesh.comm, str(out / "cells.bp"), functions, engine="BP4") as w:
-            w.write(0.0)
+        for name, functions in files.items():
+            with dolfinx.io.VTXWriter(mesh.comm, str(out / name), functions, engine="BP4") as w:
+                w.write(0.0)
     finally:
         x[:] = reference
 
