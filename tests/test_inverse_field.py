@@ -133,23 +133,32 @@ def test_l_curve_without_uncertainties(data, tmp_path):
     assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd), tolerance 0.08
 
 
-def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
-    """An inversion interrupted at its 12th gradient leaves a checkpoint and
-    no results folder; --resume ends where an uninterrupted run ends."""
+# the optimiser, the gradient at which the run is interrupted, the fewest iterations in all, tolerances on m (of
+# its largest value) and χ² (relative): L-BFGS restarts from the checkpoint's m without its memory, so both
+# minima agree to the optimiser's tolerance only. Measured: L-BFGS 8.6e-6, 9.4e-6 and 1.8e-6, 4.1e-7 (two runs);
+# Gauss–Newton …
+@pytest.mark.parametrize("method, interrupt, fewest, m_tolerance, chi2_tolerance", [
+    ("lbfgs", 12, 10, 3e-5, 5e-6),
+    ("gauss-newton", 4, 4, 3e-5, 5e-6),
+])
+def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method, interrupt, fewest, m_tolerance,
+                                             chi2_tolerance):
+    """An inversion interrupted at a gradient leaves a checkpoint and no
+    results folder; --resume ends where an uninterrupted run ends."""
     from fibrousx.inverse import checkpoint
     from fibrousx.inverse.field import FieldModel
 
     x, u = data
     sigma = 0.01 * np.abs(u).max()
     noisy = u + sigma * np.random.default_rng(4).standard_normal(u.shape)
-    flags = ["--alpha", "700"]
+    flags = ["--alpha", "700", "--method", method]
     code, whole = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="whole")
     assert code == 0
     original, calls = FieldModel.gradient, [0]
 
     def interrupted(self, *args):
         calls[0] += 1
-        if calls[0] == 12:
+        if calls[0] == interrupt:
             raise KeyboardInterrupt
         return original(self, *args)
 
@@ -161,12 +170,11 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
     code, resumed = invert(tmp_path, x, noisy, *flags, "--resume", sigma=sigma, out="part")
     assert code == 0 and not checkpoint.path_for(tmp_path / "part").exists()
     a, b = np.array(whole["surface_displacement"]["value"]), np.array(resumed["surface_displacement"]["value"])
-    print("resume", np.abs(a - b).max() / np.abs(a).max(), whole["chi2"], resumed["chi2"],
-          resumed["misfit_history"][:3])
-    assert resumed["misfit_history"][0]["iteration"] == 1 and len(resumed["misfit_history"]) > 10
-    # L-BFGS restarts from the checkpoint's m without its memory: the same minimum to the optimiser's tolerance
-    assert np.abs(a - b).max() < 3e-5 * np.abs(a).max()  # measured 8.6e-6, 9.4e-6 (two runs), tolerance 3e-5
-    assert abs(whole["chi2"] - resumed["chi2"]) < 5e-6 * whole["chi2"]  # measured 1.8e-6, 4.1e-7, tolerance 5e-6
+    print("resume", method, np.abs(a - b).max() / np.abs(a).max(), abs(whole["chi2"] - resumed["chi2"]) / whole["chi2"],
+          len(whole["misfit_history"]), len(resumed["misfit_history"]))
+    assert resumed["misfit_history"][0]["iteration"] == 1 and len(resumed["misfit_history"]) >= fewest
+    assert np.abs(a - b).max() < m_tolerance * np.abs(a).max()
+    assert abs(whole["chi2"] - resumed["chi2"]) < chi2_tolerance * whole["chi2"]
 
 
 @pytest.fixture
@@ -200,19 +208,25 @@ def test_solution_file_holds_the_fitted_field(data, shared):
 
 def test_tractions_in_the_results(data, tmp_path):
     """The surface forces of the fitted state (:mod:`fibrousx.tractions`)
-    in results.json: they balance (zero net force), the contractility is
-    positive for a contracting cell and is that of the listed forces, and the
-    traction field is written."""
+    in results.json: they balance (zero net force), and the contractility
+    recovered from noise-free beads (a small α) is that of the forward
+    solution at the true (affine) interface data on the inversion's mesh,
+    an independent value; the traction field is written."""
     from fibrousx import tractions
+    from fibrousx.inverse.model import BeadModel
 
     x, u = data
-    code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "20")
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-6", "--max-iterations", "30")
     assert code == 0
     t = res["tractions"]
     forces = np.array(t["forces"])
-    print("tractions", t["net_force"], t["contractility"], t["force_dipole"])
-    assert t["contractility"] > 0
-    assert t["contractility"] == pytest.approx(tractions.contractility(np.array(t["points"]), forces), rel=1e-12)
+    truth = BeadModel(case(), x[:5], comm=MPI.COMM_SELF)
+    truth.solve(TRUTH)
+    expected = tractions.surface_forces(truth.problem, "cell").summary()["contractility"]
+    truth.destroy()
+    print("tractions", t["net_force"], t["contractility"], expected, t["contractility"] / expected - 1)
+    # measured −7.7e-4 (15.293 against 15.305; at α = 1e-3 the regularisation biases it by −18 %), tolerance 2.3e-3
+    assert t["contractility"] == pytest.approx(expected, rel=2.3e-3)
     assert np.abs(t["net_force"]).max() < 1e-6 * np.abs(forces).sum()
     assert (tmp_path / "out" / "tractions.bp").is_dir()
 
