@@ -107,11 +107,13 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
     print("surface error", error, "drift", res["drift"], "cost", res["cost"], res["cost_in_forward_solves"])
     assert "discrepancy principle" in res["alpha"]["criterion"]
     assert abs(res["chi2"] / u.size - 1) < 0.02  # measured 0.0054 after 3 weights; the search stops within 0.02
-    assert error < 0.067  # measured 0.022 (the issue asks 0.10), tolerance 0.067
+    assert error < 0.067  # measured 0.022 (L-BFGS-B and Gauss–Newton alike; the issue asks 0.10), tolerance 0.067
     drift_error = np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max()
     assert drift_error < 9e-4  # measured 3.0e-4 (of |t| ≤ 0.03 R), tolerance 9e-4
-    # measured 620 Jacobian assemblies, 1118 linear solves: 25 and 39 forward solves from rest, for 3 weights
-    assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 75  # tolerance 75
+    # measured (Gauss–Newton, 7 + 8 + 7 iterations) 94 Jacobian assemblies, 1086 linear solves: 3.8 and 37 forward
+    # solves from rest, for 3 weights (L-BFGS-B: 620 and 1118, 25 and 39); tolerances 11 and 110
+    assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 11
+    assert res["cost_in_forward_solves"]["linear_solves"] < 110
     for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
         assert (tmp_path / "out" / f).exists(), f
 
@@ -130,16 +132,17 @@ def test_l_curve_without_uncertainties(data, tmp_path):
     print("surface error", error)
     alphas = sorted(e["alpha"] for e in path)
     assert res["alpha"]["criterion"].startswith("L-curve") and alphas[0] < res["alpha"]["value"] < alphas[-1]
-    assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd), tolerance 0.08
+    assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd; both optimisers), tolerance 0.08
 
 
 # the optimiser, the gradient at which the run is interrupted, the fewest iterations in all, tolerances on m (of
 # its largest value) and χ² (relative): L-BFGS restarts from the checkpoint's m without its memory, so both
 # minima agree to the optimiser's tolerance only. Measured: L-BFGS 8.6e-6, 9.4e-6 and 1.8e-6, 4.1e-7 (two runs);
-# Gauss–Newton …
+# 1.1e-5, 1.5e-6 (a third run); Gauss–Newton, whose stopping test is relative to the first gradient of each start,
+# 1.6e-5 and 7.2e-7.
 @pytest.mark.parametrize("method, interrupt, fewest, m_tolerance, chi2_tolerance", [
     ("lbfgs", 12, 10, 3e-5, 5e-6),
-    ("gauss-newton", 4, 4, 3e-5, 5e-6),
+    ("gauss-newton", 4, 5, 5e-5, 2.2e-6),
 ])
 def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method, interrupt, fewest, m_tolerance,
                                              chi2_tolerance):
