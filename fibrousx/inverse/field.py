@@ -29,9 +29,11 @@ not depend on the surface mesh.  Interface DOFs that another condition also
 constrains (the symmetry axis, planes) are not controls.
 
 :func:`fit_field` minimises J at one α with L-BFGS-B in lumped-mass scaled
-variables, on one global vector (:class:`Controls`: each rank's owned
-control DOFs gathered in rank order, the same iteration on every rank);
-:mod:`.regularisation` chooses α.
+variables (:class:`ScaledMisfit`), on one global vector (:class:`Controls`:
+each rank's owned control DOFs gathered in rank order, the same iteration on
+every rank); :mod:`.gauss_newton` does so by Gauss–Newton with the
+tangent-linear and adjoint solves of :meth:`FieldModel.tangent` and
+:meth:`FieldModel.adjoint`; :mod:`.regularisation` chooses α.
 """
 
 from __future__ import annotations
