@@ -8,7 +8,7 @@ of each weight).
     stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --beads 300 --alpha 100 --max-iterations 5  # small
     stack/run mpirun -n 2 python3 benchmarks/bench_inverse_field.py --h 0.1 --h-max 0.5 --beads 2000  # ≈ 50 000 DOFs
     stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --alpha 1e-3      # one fixed weight
-    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --method lbfgs    # the other optimiser
+    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --method gauss-newton  # the other optimiser
 
 (inversion meshes: h 0.4 → 3 711 DOFs; h 0.1 with h_max 0.6 → 32 994, with 0.45 → 62 250.)
 The 3D octant (OctantCell, L = 6 R) of a prolate spheroid (α = 0.4),
@@ -59,7 +59,7 @@ def main():
     p.add_argument("--noise", type=float, default=0.01)
     p.add_argument("--alpha", type=float, help="a fixed weight (default: the discrepancy principle)")
     p.add_argument("--max-iterations", type=int, default=200)
-    p.add_argument("--method", default="gauss-newton", help="gauss-newton (default) or lbfgs")
+    p.add_argument("--method", default="lbfgs", help="lbfgs (default) or gauss-newton")
     args = p.parse_args()
     comm = MPI.COMM_WORLD
     say = print if comm.rank == 0 else (lambda *a, **k: None)

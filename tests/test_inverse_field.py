@@ -91,14 +91,14 @@ def invert(tmp_path, x, u, *flags, sigma=None, out="out"):
 
 
 def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
-    """1 % noise with σ given: the chosen α gives χ² ≈ N (τ = 1); the
+    """1 % noise with σ given, Gauss–Newton: the chosen α gives χ² ≈ N (τ = 1); the
     surface displacement within 10 % (relative L²(Γ), the issue's bound), the
     drift recovered; the folder holds the fields, the plots, a solution
     file that `fibrousx sample` reads (its values on Γ are the recovered m)."""
     x, u = data
     sigma = 0.01 * np.abs(u).max()
     noisy = u + sigma * np.random.default_rng(2).standard_normal(u.shape)
-    code, res = invert(tmp_path, x, noisy, sigma=sigma)
+    code, res = invert(tmp_path, x, noisy, "--method", "gauss-newton", sigma=sigma)
     assert code == 0, res
     path = res["alpha"]["path"]
     print("path", [(e["alpha"], e["chi2"], e["regularisation"], e["iterations"]) for e in path])
@@ -219,7 +219,7 @@ def test_tractions_in_the_results(data, tmp_path):
     from fibrousx.inverse.model import BeadModel
 
     x, u = data
-    code, res = invert(tmp_path, x, u, "--alpha", "1e-6", "--max-iterations", "30")
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-6", "--max-iterations", "30", "--method", "gauss-newton")
     assert code == 0
     t = res["tractions"]
     forces = np.array(t["forces"])

@@ -122,8 +122,8 @@ def test_gauss_newton_two_ranks_equal_one(data):  # noqa: F811
 
 
 @pytest.mark.parametrize("flags, message", [
-    (["--control", "field", "--method", "newton"], "--method newton: choose from gauss-newton, lbfgs"),
-    (["--method", "lbfgs"], "--method belongs to the field control: add --control field"),
+    (["--control", "field", "--method", "newton"], "--method newton: choose from lbfgs, gauss-newton"),
+    (["--method", "gauss-newton"], "--method belongs to the field control: add --control field"),
 ])
 def test_bad_method_is_one_sentence_before_any_solve(tmp_path, capsys, flags, message):
     from fibrousx.cli import main

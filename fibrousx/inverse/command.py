@@ -206,8 +206,8 @@ def add_arguments(parser):
                         "discrepancy principle with per-bead uncertainties, else the L-curve)")
     parser.add_argument("--max-iterations", type=int, default=200, help="field control: optimiser iterations per "
                         "weight (default 200)")
-    parser.add_argument("--method", help="field control: the optimiser, gauss-newton (trust-region Gauss-Newton-CG, "
-                        "the default) or lbfgs (L-BFGS-B)")
+    parser.add_argument("--method", help="field control: the optimiser, lbfgs (L-BFGS-B, the default) or "
+                        "gauss-newton (trust-region Gauss-Newton-CG)")
     parser.add_argument("--resume", action="store_true", help="field control: continue an interrupted inversion "
                         "from its checkpoint beside --out")
     parser.add_argument("--out", help="output folder (default output/<case name>-inverse)")

@@ -101,11 +101,10 @@ class FieldModel(BeadModel):
         return f"a cell-surface displacement of largest component {largest:.4g} (units of R)"
 
     def _predict(self, p):
-        """u ← u + w, K w = 0 with w = Δm on Γ (one linear solve with the
-        Jacobian of the last converged state, when :meth:`gradient`
-        assembled it there)."""
-        if not self._jacobian_current:
-            return
+        """u ← u + w, K w = 0 with w = Δm on Γ: one linear solve with the
+        Jacobian of the last converged state (:meth:`linearise`: assembled
+        there unless :meth:`gradient` did, e.g. after a failed solve)."""
+        self.linearise()
         solver = self.problem.solver
         b, w = solver.b.duplicate(), solver.b.duplicate()
         self._lifting(p["m"] - self._p["m"], b)

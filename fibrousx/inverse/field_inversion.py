@@ -54,8 +54,12 @@ log = logging.getLogger(__name__)
 
 #: What a field inversion writes into its folder.
 FILES = (*PARAMETRIC_FILES, "lcurve.png", "misfit.png", "tractions.bp")
-#: The optimisers of ``--method`` (the first the default: the cheaper one measured).
-METHODS = {"gauss-newton": fit_gauss_newton, "lbfgs": fit_field}
+#: The optimisers of ``--method``, the first the default: on the 3D octant
+#: (benchmarks/bench_inverse_field.py, 3 711 DOFs, α = 100), where GAMG's
+#: linear solves cost more than the Jacobian assemblies, L-BFGS-B reached
+#: Gauss–Newton's J in fewer linear solves; on the axisymmetric spheroid
+#: Gauss–Newton costs 3–7 times fewer assemblies (the README).
+METHODS = {"lbfgs": fit_field, "gauss-newton": fit_gauss_newton}
 
 
 def in_model_units(beads, R) -> Beads:
@@ -136,7 +140,7 @@ def check_options(alpha, max_iterations, method):
 
 
 def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation=False, alpha=None,
-                 max_iterations=200, resume=False, method="gauss-newton", comm=MPI.COMM_WORLD) -> dict:
+                 max_iterations=200, resume=False, method="lbfgs", comm=MPI.COMM_WORLD) -> dict:
     """Fit the cell-surface displacement of ``case`` and the stage drift to
     the beads of ``beads_path`` (module docstring) with the optimiser
     ``method`` (:data:`METHODS`); returns the results."""
