@@ -33,7 +33,15 @@ refused and the trust radius quartered: the backtracking on the objective.
 After a refused step the iterate's state is restored (no solve) and its
 Jacobian assembled again.  The fit stops when ‖g‖ ≤ :data:`GTOL` ‖g₀‖ or
 when an accepted step decreases J by less than :data:`~.field.FTOL` of J
-(L-BFGS-B's criterion in :func:`.field.fit_field`).
+(L-BFGS-B's criterion in :func:`.field.fit_field`); a non-finite step from
+the subproblem's solver (seen at a gradient near its floor) ends it at the
+last iterate.  Measured against L-BFGS-B (the README): 3–7 times fewer
+Jacobian assemblies on the axisymmetric spheroid, where LU solves are
+cheap; on the 3D octant at a small α the Gauss–Newton iteration converges
+only linearly (the Hessian's neglected term, the residuals times the
+second derivative of the bead displacements, matters in the directions the
+data hardly determine) and its two GAMG solves per product cost more than
+L-BFGS-B's assemblies.
 """
 
 from __future__ import annotations
