@@ -115,9 +115,10 @@ def test_gauss_newton_two_ranks_equal_one(data):  # noqa: F811
         out.append((res["values"][order], res["drift"], res["J"], res["iterations"]))
     (m1, d1, j1, k1), (m2, d2, j2, k2) = out
     print("mpi", np.abs(m1 - m2).max() / np.abs(m1).max(), np.abs(d1 - d2).max(), abs(j1 - j2) / j1, k1, k2)
-    # measured (2 ranks, 7 iterations each, two runs) 1.2e-11 and 5.8e-7 of the largest m, 5.0e-15 and 1.6e-10
-    # (drift), 9.6e-16 and 3.9e-11 (J): where round-off moves the inner CG's stopping test (the forcing term) by
-    # one iteration, the runs agree to the optimiser's tolerance, not to round-off; tolerances 2e-6, 5e-10, 1.2e-10
+    # measured (2 ranks, 7 iterations each) 5.8e-7 of the largest m, 1.6e-10 (drift), 3.9e-11 (J), twice; an
+    # earlier version (no predictor after a refused step) 1.2e-11, 5.0e-15, 9.6e-16: where round-off moves the inner
+    # CG's stopping test (the forcing term) by one iteration, the runs agree to the optimiser's tolerance, not to
+    # round-off; tolerances 2e-6, 5e-10, 1.2e-10
     assert np.abs(m1 - m2).max() < 2e-6 * np.abs(m1).max()
     assert np.abs(d1 - d2).max() < 5e-10 and abs(j1 - j2) < 1.2e-10 * j1
 
