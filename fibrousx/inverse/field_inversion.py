@@ -1,7 +1,7 @@
 """One field inversion end to end (``fibrousx invert --control field``):
 the cell-surface displacement and the stage drift from the beads
-(:mod:`.field`; the optimiser Gauss–Newton, :mod:`.gauss_newton`, or
-L-BFGS-B, :func:`.field.fit_field`), the regularisation weight by continuation
+(:mod:`.field`; the optimiser L-BFGS-B, :func:`.field.fit_field`, the
+default, or Gauss–Newton, :mod:`.gauss_newton`), the regularisation weight by continuation
 (:mod:`.regularisation`), checkpointed every iteration (:mod:`.checkpoint`).
 
 The output folder follows :func:`fibrousx.inverse.command.in_folder` (a
@@ -56,9 +56,10 @@ log = logging.getLogger(__name__)
 FILES = (*PARAMETRIC_FILES, "lcurve.png", "misfit.png", "tractions.bp")
 #: The optimisers of ``--method``, the first the default: on the 3D octant
 #: (benchmarks/bench_inverse_field.py, 3 711 DOFs, α = 100), where GAMG's
-#: linear solves cost more than the Jacobian assemblies, L-BFGS-B reached
-#: Gauss–Newton's J in fewer linear solves; on the axisymmetric spheroid
-#: Gauss–Newton costs 3–7 times fewer assemblies (the README).
+#: linear solves cost more than the Jacobian assemblies, Gauss–Newton needed
+#: about 1.5 times L-BFGS-B's linear solves to reach its J (200 iterations);
+#: on the axisymmetric spheroid Gauss–Newton costs 3–7 times fewer
+#: assemblies (the README).
 METHODS = {"lbfgs": fit_field, "gauss-newton": fit_gauss_newton}
 
 
