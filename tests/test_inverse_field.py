@@ -91,14 +91,14 @@ def invert(tmp_path, x, u, *flags, sigma=None, out="out"):
 
 
 def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
-    """1 % noise with σ given: the chosen α gives χ² ≈ N (τ = 1); the
+    """1 % noise with σ given, Gauss–Newton: the chosen α gives χ² ≈ N (τ = 1); the
     surface displacement within 10 % (relative L²(Γ), the issue's bound), the
     drift recovered; the folder holds the fields, the plots, a solution
     file that `fibrousx sample` reads (its values on Γ are the recovered m)."""
     x, u = data
     sigma = 0.01 * np.abs(u).max()
     noisy = u + sigma * np.random.default_rng(2).standard_normal(u.shape)
-    code, res = invert(tmp_path, x, noisy, sigma=sigma)
+    code, res = invert(tmp_path, x, noisy, "--method", "gauss-newton", sigma=sigma)
     assert code == 0, res
     path = res["alpha"]["path"]
     print("path", [(e["alpha"], e["chi2"], e["regularisation"], e["iterations"]) for e in path])
@@ -107,11 +107,13 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
     print("surface error", error, "drift", res["drift"], "cost", res["cost"], res["cost_in_forward_solves"])
     assert "discrepancy principle" in res["alpha"]["criterion"]
     assert abs(res["chi2"] / u.size - 1) < 0.02  # measured 0.0054 after 3 weights; the search stops within 0.02
-    assert error < 0.067  # measured 0.022 (the issue asks 0.10), tolerance 0.067
+    assert error < 0.067  # measured 0.022 (L-BFGS-B and Gauss–Newton alike; the issue asks 0.10), tolerance 0.067
     drift_error = np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max()
     assert drift_error < 9e-4  # measured 3.0e-4 (of |t| ≤ 0.03 R), tolerance 9e-4
-    # measured 620 Jacobian assemblies, 1118 linear solves: 25 and 39 forward solves from rest, for 3 weights
-    assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 75  # tolerance 75
+    # measured (Gauss–Newton, 7 + 8 + 7 iterations) 94 Jacobian assemblies, 1086 linear solves: 3.8 and 37 forward
+    # solves from rest, for 3 weights (L-BFGS-B: 620 and 1118, 25 and 39); tolerances 11 and 110
+    assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 11
+    assert res["cost_in_forward_solves"]["linear_solves"] < 110
     for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
         assert (tmp_path / "out" / f).exists(), f
 
@@ -130,26 +132,36 @@ def test_l_curve_without_uncertainties(data, tmp_path):
     print("surface error", error)
     alphas = sorted(e["alpha"] for e in path)
     assert res["alpha"]["criterion"].startswith("L-curve") and alphas[0] < res["alpha"]["value"] < alphas[-1]
-    assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd), tolerance 0.08
+    assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd; both optimisers), tolerance 0.08
 
 
-def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
-    """An inversion interrupted at its 12th gradient leaves a checkpoint and
-    no results folder; --resume ends where an uninterrupted run ends."""
+# the optimiser, the gradient at which the run is interrupted, the fewest iterations in all, tolerances on m (of
+# its largest value) and χ² (relative): L-BFGS restarts from the checkpoint's m without its memory, so both
+# minima agree to the optimiser's tolerance only. Measured: L-BFGS 8.6e-6, 9.4e-6 and 1.8e-6, 4.1e-7 (two runs);
+# 1.1e-5, 1.5e-6 (a third run); Gauss–Newton, whose stopping test is relative to the first gradient of each start,
+# 1.6e-5 and 7.2e-7.
+@pytest.mark.parametrize("method, interrupt, fewest, m_tolerance, chi2_tolerance", [
+    ("lbfgs", 12, 10, 3e-5, 5e-6),
+    ("gauss-newton", 4, 5, 5e-5, 2.2e-6),
+])
+def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method, interrupt, fewest, m_tolerance,
+                                             chi2_tolerance):
+    """An inversion interrupted at a gradient leaves a checkpoint and no
+    results folder; --resume ends where an uninterrupted run ends."""
     from fibrousx.inverse import checkpoint
     from fibrousx.inverse.field import FieldModel
 
     x, u = data
     sigma = 0.01 * np.abs(u).max()
     noisy = u + sigma * np.random.default_rng(4).standard_normal(u.shape)
-    flags = ["--alpha", "700"]
+    flags = ["--alpha", "700", "--method", method]
     code, whole = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="whole")
     assert code == 0
     original, calls = FieldModel.gradient, [0]
 
     def interrupted(self, *args):
         calls[0] += 1
-        if calls[0] == 12:
+        if calls[0] == interrupt:
             raise KeyboardInterrupt
         return original(self, *args)
 
@@ -161,12 +173,11 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
     code, resumed = invert(tmp_path, x, noisy, *flags, "--resume", sigma=sigma, out="part")
     assert code == 0 and not checkpoint.path_for(tmp_path / "part").exists()
     a, b = np.array(whole["surface_displacement"]["value"]), np.array(resumed["surface_displacement"]["value"])
-    print("resume", np.abs(a - b).max() / np.abs(a).max(), whole["chi2"], resumed["chi2"],
-          resumed["misfit_history"][:3])
-    assert resumed["misfit_history"][0]["iteration"] == 1 and len(resumed["misfit_history"]) > 10
-    # L-BFGS restarts from the checkpoint's m without its memory: the same minimum to the optimiser's tolerance
-    assert np.abs(a - b).max() < 3e-5 * np.abs(a).max()  # measured 8.6e-6, 9.4e-6 (two runs), tolerance 3e-5
-    assert abs(whole["chi2"] - resumed["chi2"]) < 5e-6 * whole["chi2"]  # measured 1.8e-6, 4.1e-7, tolerance 5e-6
+    print("resume", method, np.abs(a - b).max() / np.abs(a).max(), abs(whole["chi2"] - resumed["chi2"]) / whole["chi2"],
+          len(whole["misfit_history"]), len(resumed["misfit_history"]))
+    assert resumed["misfit_history"][0]["iteration"] == 1 and len(resumed["misfit_history"]) >= fewest
+    assert np.abs(a - b).max() < m_tolerance * np.abs(a).max()
+    assert abs(whole["chi2"] - resumed["chi2"]) < chi2_tolerance * whole["chi2"]
 
 
 @pytest.fixture
@@ -200,19 +211,25 @@ def test_solution_file_holds_the_fitted_field(data, shared):
 
 def test_tractions_in_the_results(data, tmp_path):
     """The surface forces of the fitted state (:mod:`fibrousx.tractions`)
-    in results.json: they balance (zero net force), the contractility is
-    positive for a contracting cell and is that of the listed forces, and the
-    traction field is written."""
+    in results.json: they balance (zero net force), and the contractility
+    recovered from noise-free beads (a small α) is that of the forward
+    solution at the true (affine) interface data on the inversion's mesh,
+    an independent value; the traction field is written."""
     from fibrousx import tractions
+    from fibrousx.inverse.model import BeadModel
 
     x, u = data
-    code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "20")
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-6", "--max-iterations", "30", "--method", "gauss-newton")
     assert code == 0
     t = res["tractions"]
     forces = np.array(t["forces"])
-    print("tractions", t["net_force"], t["contractility"], t["force_dipole"])
-    assert t["contractility"] > 0
-    assert t["contractility"] == pytest.approx(tractions.contractility(np.array(t["points"]), forces), rel=1e-12)
+    truth = BeadModel(case(), x[:5], comm=MPI.COMM_SELF)
+    truth.solve(TRUTH)
+    expected = tractions.surface_forces(truth.problem, "cell").summary()["contractility"]
+    truth.destroy()
+    print("tractions", t["net_force"], t["contractility"], expected, t["contractility"] / expected - 1)
+    # measured −7.7e-4 (15.293 against 15.305; at α = 1e-3 the regularisation biases it by −18 %), tolerance 2.3e-3
+    assert t["contractility"] == pytest.approx(expected, rel=2.3e-3)
     assert np.abs(t["net_force"]).max() < 1e-6 * np.abs(forces).sum()
     assert (tmp_path / "out" / "tractions.bp").is_dir()
 
