@@ -451,9 +451,9 @@ def build_parser():
     c.add_argument("--out", default="samples.csv", help="output CSV (default samples.csv)")
     c.set_defaults(func=cmd_sample)
 
-    from fibrousx.inverse import command as inverse_command
+    from fibrousx.inverse import arguments as inverse_arguments
 
-    inverse_command.add_arguments(sub.add_parser("invert", help="the cell's contraction (and stage drift) from bead "
+    inverse_arguments.add_arguments(sub.add_parser("invert", help="the cell's contraction (and stage drift) from bead "
                                                  "displacements"))
 
     m = sub.add_parser("migrate", help="print a schema-1 case or study file in the current schema (2)")

@@ -1,7 +1,7 @@
 """One parametric inversion end to end (``fibrousx invert``): check the
 input, fit, write ``results.json`` and the plots into the output folder;
-the command's arguments (:func:`add_arguments`) and its entry
-(:func:`main`), which hands ``--control field`` to
+the command's entry (:func:`main`; its arguments are
+:mod:`.arguments`), which hands ``--control field`` to
 :mod:`.field_inversion`.
 
 Every input check comes before any mesh is built (:mod:`.beads`,
@@ -188,34 +188,8 @@ def invert(case, beads_path, out, *, units=None, case_units=None, material=(), r
     return in_folder(out, FILES, results, comm, body)
 
 
-def add_arguments(parser):
-    """The arguments of ``fibrousx invert`` (and its function)."""
-    parser.add_argument("case", help="CASE.toml: geometry, the gel's material, boundaries (its loading: the first "
-                        "guess)")
-    parser.add_argument("--beads", required=True, help="CSV x,y,z,ux,uy,uz[,sigma | ,sx,sy,sz] with a '# units:' "
-                        "line")
-    parser.add_argument("--control", choices=("parametric", "field"), default="parametric",
-                        help="what is fitted: parametric = contraction strains, drift, optional material "
-                        "parameters; field = the cell-surface displacement and the drift")
-    parser.add_argument("--units", help="the beads' length unit (nm, um, mm, m, R), if the file does not state it")
-    parser.add_argument("--case-units", help="the case's length unit (default: the beads')")
-    parser.add_argument("--free-material", metavar="NAMES", help="material parameters to fit too, e.g. lambda_c "
-                        "(parametric control)")
-    parser.add_argument("--rotation", action="store_true", help="fit a small rotation of the bead stage too")
-    parser.add_argument("--alpha", type=float, help="field control: the regularisation weight (default: the "
-                        "discrepancy principle with per-bead uncertainties, else the L-curve)")
-    parser.add_argument("--max-iterations", type=int, default=200, help="field control: optimiser iterations per "
-                        "weight (default 200)")
-    parser.add_argument("--method", help="field control: the optimiser, lbfgs (L-BFGS-B, the default) or "
-                        "gauss-newton (trust-region Gauss-Newton-CG)")
-    parser.add_argument("--resume", action="store_true", help="field control: continue an interrupted inversion "
-                        "from its checkpoint beside --out")
-    parser.add_argument("--out", help="output folder (default output/<case name>-inverse)")
-    parser.set_defaults(func=main)
-
-
 def main(args):
-    """``fibrousx invert`` (:func:`add_arguments`); the exit code."""
+    """``fibrousx invert`` (:func:`fibrousx.inverse.arguments.add_arguments`); the exit code."""
     from fibrousx.errors import EXIT_FAILED, UserError
     from fibrousx.run import case_folder, load_case
 
