@@ -5,7 +5,7 @@ around it (``fibrousx invert``).
 - :mod:`.model`: bead displacements as a function of the parameters, and their sensitivities;
 - :mod:`.parametric`: the least-squares fit, standard errors and identifiability;
 - :mod:`.field`: the cell-surface displacement and the drift as the control, the adjoint gradient, an L-BFGS fit;
-- :mod:`.gauss_newton`: the field control by trust-region Gauss–Newton–CG (Hessian products by tangent-linear and adjoint solves);
+- :mod:`.gauss_newton`: the field control by trust-region Gauss–Newton–CG (tangent-linear and adjoint Hessian products);
 - :mod:`.regularisation`: the field control's weight α (discrepancy principle, L-curve), by continuation;
 - :mod:`.checkpoint`: a field inversion's optimiser state, for ``--resume``;
 - :mod:`.command`: one parametric inversion end to end (output folder, results.json, plots);
