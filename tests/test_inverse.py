@@ -30,11 +30,12 @@ def case(h_cell=0.15, growth=0.5, loading=None, solver=None, material=None):
     return Case.from_dict(d, name="spheroid")
 
 
-def shell(n=300, seed=1):
+def shell(n=300, seed=1, inner=1.6, outer=4.0):
+    """n bead positions at random directions and radii in inner < ρ < outer (units of R)."""
     rng = np.random.default_rng(seed)
     d = rng.standard_normal((n, 3))
     d /= np.linalg.norm(d, axis=1)[:, None]
-    return d * rng.uniform(1.6, 4.0, n)[:, None]
+    return d * rng.uniform(inner, outer, n)[:, None]
 
 
 @pytest.fixture(scope="module")

@@ -4,35 +4,24 @@ contractility and its standard error) and imported-cell inversions."""
 import numpy as np
 import pytest
 
-MATERIAL = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 10.0, "lambda_c": 1.04, "m": 5.0}
-
-
-def spheroid(h_cell=0.15, growth=0.5, material=None, loading=None):
-    from fibrousx.case import Case
-
-    return Case.from_dict({"geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 0.4, "L": 8.0,
-                                        "h_cell": h_cell, "growth": growth, "h_max": 1.5},
-                           "material": material or MATERIAL,
-                           "loading": loading or {"volume_contraction": 0.3, "beta": 0.8}}, name="spheroid")
-
-
-def shell(n, seed=1, inner=1.6, outer=4.0):
-    rng = np.random.default_rng(seed)
-    d = rng.standard_normal((n, 3))
-    d /= np.linalg.norm(d, axis=1)[:, None]
-    return d * rng.uniform(inner, outer, n)[:, None]
+# the parametric tests' gel, spheroid case (AxisymmetricCell α = 0.4, h_cell 0.15) and bead shell
+from test_inverse import MATERIAL, shell
+from test_inverse import case as spheroid
 
 
 def test_contractility_gradient_equals_forward_solves():
     """dC/dp along the sensitivities (residual assemblies at u ± h w) equals
     central differences of converged forward solves, for ε_a, ε_b and λc;
-    the drift moves no force."""
+    the drift moves no force: the contractility, taken about the force
+    epicentre, does not change when the forces' points are translated."""
     from fibrousx.inverse.model import BeadModel
     from fibrousx.inverse.parametric import contractility_estimate
     from fibrousx.tractions import contractility, nodal_forces
 
     model = BeadModel(spheroid(), shell(20), material=("lambda_c",))
     p = model.initial()
+    model.solve(p)
+    points, forces = nodal_forces(model.problem)
     n = len(p)
     est = contractility_estimate(model, p, np.eye(n), [True] * n)
     g = np.array([est["gradient"][k] for k in model.names])
@@ -51,7 +40,11 @@ def test_contractility_gradient_equals_forward_solves():
     # measured 4.9e-9, 3.5e-9, 5.4e-7 (λc: the finite differences' own h² error, 1.35e-5 at h = 1e-4),
     # tolerance 1.6e-6
     assert error.max() < 1.6e-6, error
-    assert np.all(g[3:] == 0.0)
+    C = contractility(points, forces)
+    along_axis = np.eye(points.shape[1])[-1]  # rings (r, z): the axis; 3D: z
+    shifted = contractility(points + 0.3 * along_axis, forces)
+    # measured 0 (rounding), tolerance 1e-12; about a fixed origin instead of the epicentre it would move
+    assert abs(shifted - C) < 1e-12 * abs(C), (shifted, C)
     assert est["std_error"] == pytest.approx(np.linalg.norm(g), rel=1e-12)  # Σ = I
 
 

@@ -156,7 +156,8 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch):
     monkeypatch.setattr(FieldModel, "gradient", interrupted)
     code, _ = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="part")
     assert code == 130 and not (tmp_path / "part").exists()
-    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".part")] == [".part.checkpoint.npz"]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".part")) == [
+        ".part.checkpoint.history", ".part.checkpoint.npz"]
     monkeypatch.setattr(FieldModel, "gradient", original)
     code, resumed = invert(tmp_path, x, noisy, *flags, "--resume", sigma=sigma, out="part")
     assert code == 0 and not checkpoint.path_for(tmp_path / "part").exists()

@@ -213,6 +213,12 @@ class ImportedCell(Geometry):
             lo[2] = self.cell_surface.vertices[:, 2].min() - self.dish_distance * scale
         return lo, hi
 
+    gel_box = property(lambda self: self._gel_box, doc="Lower and upper corners of the gel's bounding box.")
+
+    def in_gel(self, points):
+        """Whether each point (n, 3) lies in the gel: outside the cell and, for a ball of gel, inside it."""
+        return self._refinement()[2](points)
+
     @property
     def boundaries(self):
         """The cell; the six box faces (or the dish bottom for the lowest), or the ball's surface."""

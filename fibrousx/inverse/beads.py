@@ -183,9 +183,9 @@ def inside_cell_or_outside_gel(geometry, model_points):
     c = np.asarray(geometry.cell_centre, dtype=float)
     L = geometry.L
     if not hasattr(geometry, "a"):  # an imported cell: the tests of its mesh-size field (gel box or ball)
-        lo, hi = geometry._gel_box
+        lo, hi = geometry.gel_box
         outside = np.linalg.norm(p - c, axis=1) > L if geometry.gel == "sphere" else np.any((p < lo) | (p > hi), axis=1)
-        return ~geometry._refinement()[2](p) & ~outside, outside
+        return ~geometry.in_gel(p) & ~outside, outside
     q = ((p[:, :-1] - c[:-1]) ** 2).sum(axis=1) / geometry.a**2 + (p[:, -1] - c[-1]) ** 2 / geometry.b**2
     if geometry.ball:
         outside = np.linalg.norm(p, axis=1) > L

@@ -170,7 +170,7 @@ def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation
 
     results = in_folder(out, FILES, results, comm, body)
     if results["status"] == "converged" and comm.rank == 0:
-        where.unlink(missing_ok=True)
+        checkpoint.remove(where)
     return results
 
 
@@ -198,10 +198,11 @@ def _continue(model, scaled, used, alpha, max_iterations, resume, key, where, re
              "α given" if alpha is not None else f"α by the discrepancy principle (τ = {TAU:g})"
              if target is not None else "α by the L-curve")
 
+    writer = checkpoint.Writer(where, coordinates, comm, history if resume else None)
+
     def save(now, m, drift):
-        checkpoint.write(where, {"fingerprint": key, "alpha0": alpha0, "path": path, "history": history,
-                                 "current": now, "ms": ms, "drifts": drifts, "m": m, "drift": drift},
-                         coordinates, comm)
+        writer.write({"fingerprint": key, "alpha0": alpha0, "path": path, "history": history,
+                      "current": now, "ms": ms, "drifts": drifts, "m": m, "drift": drift})
 
     while (a := next_weight(path, alpha0, target, alpha)) is not None:
         refinement = is_refinement(path, target)

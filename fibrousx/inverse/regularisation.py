@@ -6,8 +6,11 @@ warm-started continuation from large α to small.
   τ = :data:`TAU`): α falls by :data:`STEP` until χ² ≤ τ N, then secant
   steps in (log α, log χ²) between the bracketing weights until χ² is within
   :data:`DISCREPANCY_TOLERANCE` of τ N (at most :data:`REFINEMENTS`).  If
-  no α of the path reaches τ N (the model cannot fit to the noise level:
-  misspecification), the L-curve's choice, reported so.
+  χ² stops falling above τ N (the model cannot fit to the noise level:
+  misspecification), the continuation stops as the L-curve's does (χ²
+  falling by less than :data:`PLATEAU` from one weight to the next, after
+  at least :data:`MIN_LCURVE_POINTS` weights) rather than run all
+  :data:`MAX_WEIGHTS`, and the choice is the L-curve's, reported so.
 - Otherwise the L-curve: α falls by :data:`STEP` until χ² changes by less
   than :data:`PLATEAU` per step (at least :data:`MIN_LCURVE_POINTS`
   weights), and the choice is the point of largest curvature of
@@ -73,6 +76,16 @@ def _closest(path, target):
     return min(path, key=lambda e: abs(np.log(e["chi2"] / target)))
 
 
+def stalled(path):
+    """Whether χ² has stopped falling along the continuation: at least
+    :data:`MIN_LCURVE_POINTS` weights, and χ² at the smallest α within
+    :data:`PLATEAU` of χ² at the next smallest."""
+    if len(path) < MIN_LCURVE_POINTS:
+        return False
+    by_alpha = sorted(path, key=lambda e: e["alpha"])
+    return abs(by_alpha[1]["chi2"] - by_alpha[0]["chi2"]) < PLATEAU * by_alpha[1]["chi2"]
+
+
 def next_weight(path, alpha0, target=None, fixed=None):
     """The next α of the continuation, or None when it is done (module docstring)."""
     if fixed is not None:
@@ -83,14 +96,10 @@ def next_weight(path, alpha0, target=None, fixed=None):
         return None
     smallest = min(path, key=lambda e: e["alpha"])
     if target is None:
-        if len(path) >= MIN_LCURVE_POINTS:
-            by_alpha = sorted(path, key=lambda e: e["alpha"])
-            if abs(by_alpha[1]["chi2"] - by_alpha[0]["chi2"]) < PLATEAU * by_alpha[1]["chi2"]:
-                return None
-        return smallest["alpha"] * STEP
+        return None if stalled(path) else smallest["alpha"] * STEP
     above, below = _bracket(path, target)
     if below is None:
-        return smallest["alpha"] * STEP
+        return None if stalled(path) else smallest["alpha"] * STEP
     if above is None:
         return max(e["alpha"] for e in path) / STEP
     if abs(_closest(path, target)["chi2"] / target - 1) <= DISCREPANCY_TOLERANCE:
@@ -124,6 +133,9 @@ def choose(path, target=None, fixed=None):
     best = order[max(inner, key=lambda i: k[i])]
     why = "L-curve: largest curvature of (log χ², log ∫|∇_Γ m|²)"
     if target is not None:
+        stop = (f"χ² fell by less than {PLATEAU:.0%} from one weight to the next" if stalled(path)
+                else f"the continuation's {MAX_WEIGHTS} weights were used")
         why += (f" (the discrepancy principle's χ² = τ N = {target:.4g} was not reached: smallest χ² "
-                f"{min(e['chi2'] for e in path):.4g}; the model does not fit to the noise level)")
+                f"{min(e['chi2'] for e in path):.4g}; the model does not fit to the noise level; the "
+                f"continuation stopped after {len(path)} weights: {stop})")
     return best, why

@@ -1,0 +1,112 @@
+"""The field control's bookkeeping: when the α continuation stops
+(fibrousx.inverse.regularisation) and the checkpoint's cost and failure
+(fibrousx.inverse.checkpoint)."""
+
+import json
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from fibrousx.errors import UserError
+from fibrousx.inverse import checkpoint
+from fibrousx.inverse.regularisation import MAX_WEIGHTS, MIN_LCURVE_POINTS, PLATEAU, choose, next_weight
+
+
+def continuation(chi2, target, alpha0=1.0):
+    """The path next_weight walks for a model whose χ² at α is ``chi2(α)``
+    (the regularisation falling as α grows)."""
+    path = []
+    while (a := next_weight(path, alpha0, target)) is not None:
+        path.append({"alpha": a, "chi2": chi2(a), "regularisation": 1.0 / (1.0 + a)})
+    return path
+
+
+def test_a_misspecified_model_stops_when_chi2_stops_falling():
+    """σ given but χ² levels off at 3 τ N (the model cannot fit to the noise
+    level): the continuation ends at the first weight at which χ² falls by
+    less than PLATEAU from the previous one (not after all MAX_WEIGHTS), the
+    choice is the L-curve's, and the criterion in results.json says why."""
+    N = 300.0
+    path = continuation(lambda a: 3 * N * (1 + 10 * a), N)
+    chi2 = [e["chi2"] for e in path]
+    drops = [(chi2[k - 1] - chi2[k]) / chi2[k - 1] for k in range(1, len(chi2))]
+    first = next(k for k in range(MIN_LCURVE_POINTS - 1, len(chi2)) if drops[k - 1] < PLATEAU)
+    assert len(path) == first + 1 < MAX_WEIGHTS, (len(path), drops)  # 9 weights (α₀ = 0.1 α_c), not 12
+    index, why = choose(path, N)
+    assert why.startswith("L-curve") and f"stopped after {len(path)} weights" in why
+    assert f"χ² fell by less than {PLATEAU:.0%}" in why and 0 < index < len(path)
+
+
+def test_a_fitting_model_still_takes_the_discrepancy_principle():
+    """The same χ² curve levelling off at 0.5 τ N: the search brackets τ N
+    and stops within the discrepancy tolerance, chosen by the principle."""
+    N = 300.0
+    path = continuation(lambda a: 0.5 * N * (1 + 10 * a), N)
+    index, why = choose(path, N)
+    assert why.startswith("discrepancy principle") and abs(path[index]["chi2"] / N - 1) < 0.02
+
+
+def state(history, m):
+    return {"fingerprint": "key", "alpha0": 1.0, "path": [], "history": history, "current": {"alpha": 1.0},
+            "ms": np.zeros((0, len(m))), "drifts": np.zeros((0, 3)), "m": m, "drift": np.zeros(3)}
+
+
+def test_checkpoint_appends_the_history(tmp_path):
+    """100 iterations: the state file keeps one size (the history is
+    appended to its own file, one line per iteration, not rewritten), and
+    read gives back the whole history; a resumed writer rewrites the
+    history once, to what the state records."""
+    where = tmp_path / ".out.checkpoint.npz"
+    coordinates = np.random.default_rng(0).random((40, 4))
+    m = np.arange(40.0)
+    writer, history, sizes = checkpoint.Writer(where, coordinates, MPI.COMM_SELF), [], []
+    for k in range(100):
+        history.append({"alpha": 1.0, "iteration": k + 1, "J": 1.0 / (k + 1), "chi2": 2.0, "regularisation": 0.1})
+        writer.write(state(history, m))
+        sizes.append(where.stat().st_size)
+    grown = checkpoint.history_path(where).stat().st_size
+    # measured: 3 484 to 3 492 bytes (the history length's digits), while the history grew to 8 790 bytes
+    assert sizes[-1] - sizes[0] <= 8 and grown > 8000, (sizes[0], sizes[-1], grown)
+    assert len(checkpoint.history_path(where).read_text().splitlines()) == 100
+    back = checkpoint.read(where, "key", coordinates[::-1])
+    assert back["history"] == history and np.array_equal(back["m"], m[::-1])
+    with open(checkpoint.history_path(where), "a") as fh:  # a run stopped between its two writes
+        fh.write(json.dumps({"iteration": 101}) + "\n")
+    resumed = checkpoint.read(where, "key", None)
+    assert resumed["history"] == history
+    checkpoint.Writer(where, coordinates, MPI.COMM_SELF, resumed["history"])
+    assert len(checkpoint.history_path(where).read_text().splitlines()) == 100
+    checkpoint.history_path(where).unlink()
+    with pytest.raises(UserError, match="its history .out.checkpoint.history is missing"):
+        checkpoint.read(where, "key", None)
+    checkpoint.remove(where)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.mpi
+def test_an_unwritable_checkpoint_is_one_sentence_on_every_rank(tmp_path_factory, capsys):
+    """The checkpoint's temporary file cannot be created (a folder stands in
+    its way, as a full disk would refuse it; root ignores permissions): every
+    rank ends with exit 2 and one sentence naming the file, none hangs."""
+    from pathlib import Path
+
+    from fibrousx.cli import main
+    from test_inverse import shell
+    from test_inverse_field import TOML, bead_file
+
+    comm = MPI.COMM_WORLD
+    folder = Path(comm.bcast(str(tmp_path_factory.mktemp("unwritable")) if comm.rank == 0 else None, root=0))
+    x = shell(40)
+    if comm.rank == 0:
+        (folder / "case.toml").write_text(TOML)
+        bead_file(folder / "b.csv", x, 0.01 * x)
+        (folder / ".out.checkpoint.npz.tmp").mkdir()
+    comm.barrier()
+    code = main(["invert", str(folder / "case.toml"), "--beads", str(folder / "b.csv"), "--control", "field",
+                 "--alpha", "1e-3", "--max-iterations", "3", "--out", str(folder / "out")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    if comm.rank == 0:
+        assert err.count("\n") == 1 and f"cannot write the checkpoint {folder / '.out.checkpoint.npz'}" in err, err
+    assert not (folder / "out").exists()
