@@ -14,7 +14,8 @@ growth 0.3) than the inversion's (no inverse crime), plus a drift and
 Gaussian noise of ``--noise`` times the largest displacement.  With
 ``--seeds N`` it then fits N noise draws of same-mesh data (full nonlinear
 fits, each warm-started from the previous estimate) and prints how often the
-truth lies within 1.96 standard errors.
+truth lies within 1.96 standard errors, for each parameter and for the
+contractility (against its noise-free value on the same mesh).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from fibrousx.case import Case
 from fibrousx.inverse.beads import Beads
 from fibrousx.inverse.model import BeadModel
 from fibrousx.inverse.parametric import fit
+from fibrousx.tractions import contractility, nodal_forces
 
 MATERIAL = {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 10.0, "lambda_c": 1.04, "m": 5.0}
 
@@ -91,18 +93,20 @@ def main():
         print(f"  {k:20s} {cost[k]:5d}   one forward solve from rest: {ref[k]:4d}   ratio {cost[k] / ref[k]:.2f}")
     print(f"  peak memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     if args.seeds:
-        d0 = model.displacements(truth)[keep]
+        d0 = model.displacements(truth)  # the model holds the kept beads only
+        C0 = contractility(*nodal_forces(model.problem))
         sigma = args.noise * np.abs(d0).max()
-        hits, tic, start = np.zeros(len(truth)), time.perf_counter(), truth
+        hits, tic, start = np.zeros(len(truth) + 1), time.perf_counter(), truth
         for seed in range(args.seeds):
             noise = np.random.default_rng(1000 + seed).standard_normal(d0.shape)
             r = fit(model, Beads(x[keep], d0 + sigma * noise, None, np.arange(keep.sum()), "R"), x0=start)
             start = r["x"]
-            se = np.array([r["estimates"][k]["std_error"] for k in model.names])
-            hits += np.abs(r["x"] - truth) < 1.96 * se
+            se = np.array([r["estimates"][k]["std_error"] for k in model.names] + [r["contractility"]["std_error"]])
+            hits += np.abs(np.append(r["x"] - truth, r["contractility"]["value"] - C0)) < 1.96 * se
+        names = (*model.names, "contractility")
         print(f"coverage of ±1.96 standard errors over {args.seeds} full fits of same-mesh data "
               f"({time.perf_counter() - tic:.1f} s): " + ", ".join(f"{k} {h / args.seeds:.3f}"
-                                                                 for k, h in zip(model.names, hits)))
+                                                                 for k, h in zip(names, hits)))
     model.destroy()
 
 

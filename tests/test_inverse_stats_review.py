@@ -10,7 +10,7 @@ from mpi4py import MPI
 
 from fibrousx.errors import UserError
 from fibrousx.inverse import checkpoint
-from fibrousx.inverse.regularisation import MAX_WEIGHTS, MIN_LCURVE_POINTS, PLATEAU, choose, next_weight
+from fibrousx.inverse.regularisation import MAX_WEIGHTS, MIN_LCURVE_POINTS, choose, next_weight
 
 
 def continuation(chi2, target, alpha0=1.0):
@@ -23,28 +23,31 @@ def continuation(chi2, target, alpha0=1.0):
 
 
 def test_a_misspecified_model_stops_when_chi2_stops_falling():
-    """σ given but χ² levels off at 3 τ N (the model cannot fit to the noise
-    level): the continuation ends at the first weight at which χ² falls by
-    less than PLATEAU from the previous one (not after all MAX_WEIGHTS), the
-    choice is the L-curve's, and the criterion in results.json says why."""
+    """σ given but χ² levels off at 3 τ N (χ² = 3N (1 + 10 α): the model
+    cannot fit to the noise level): the continuation ends as soon as it has
+    the L-curve's MIN_LCURVE_POINTS weights, since χ²'s limit extrapolated
+    from the last three (exact here) is 3 τ N, not after all MAX_WEIGHTS;
+    the choice is the L-curve's and the criterion in results.json says why."""
     N = 300.0
     path = continuation(lambda a: 3 * N * (1 + 10 * a), N)
-    chi2 = [e["chi2"] for e in path]
-    drops = [(chi2[k - 1] - chi2[k]) / chi2[k - 1] for k in range(1, len(chi2))]
-    first = next(k for k in range(MIN_LCURVE_POINTS - 1, len(chi2)) if drops[k - 1] < PLATEAU)
-    assert len(path) == first + 1 < MAX_WEIGHTS, (len(path), drops)  # 9 weights (α₀ = 0.1 α_c), not 12
+    assert len(path) == MIN_LCURVE_POINTS < MAX_WEIGHTS, len(path)
     index, why = choose(path, N)
-    assert why.startswith("L-curve") and f"stopped after {len(path)} weights" in why
-    assert f"χ² fell by less than {PLATEAU:.0%}" in why and 0 < index < len(path)
+    assert why.startswith("L-curve") and f"stopped after {MIN_LCURVE_POINTS} weights" in why, why
+    assert "extrapolated from the last three weights, 900, lies above τ N" in why and 0 < index < len(path)
 
 
-def test_a_fitting_model_still_takes_the_discrepancy_principle():
-    """The same χ² curve levelling off at 0.5 τ N: the search brackets τ N
-    and stops within the discrepancy tolerance, chosen by the principle."""
+@pytest.mark.parametrize("floor, rate, weights", [(0.5, 0.1, 5), (0.995, 0.6, 7)])
+def test_a_model_that_fits_still_takes_the_discrepancy_principle(floor, rate, weights):
+    """χ² = N (floor + 0.1 rate^k) at the k-th weight, levelling off below τ
+    N: the search goes on until it brackets τ N and stops within the
+    discrepancy tolerance, chosen by the principle — also when χ² falls by
+    under 1 % per weight on the way (floor 0.995), where a plateau rule
+    would have given up above τ N."""
     N = 300.0
-    path = continuation(lambda a: 0.5 * N * (1 + 10 * a), N)
+    path = continuation(lambda a: N * (floor + 0.1 * rate ** (-2 * np.log10(a))), N)
     index, why = choose(path, N)
-    assert why.startswith("discrepancy principle") and abs(path[index]["chi2"] / N - 1) < 0.02
+    assert why.startswith("discrepancy principle") and abs(path[index]["chi2"] / N - 1) < 0.02, why
+    assert len(path) == weights, [e["chi2"] / N for e in path]
 
 
 def state(history, m):
@@ -91,9 +94,10 @@ def test_an_unwritable_checkpoint_is_one_sentence_on_every_rank(tmp_path_factory
     rank ends with exit 2 and one sentence naming the file, none hangs."""
     from pathlib import Path
 
-    from fibrousx.cli import main
     from test_inverse import shell
     from test_inverse_field import TOML, bead_file
+
+    from fibrousx.cli import main
 
     comm = MPI.COMM_WORLD
     folder = Path(comm.bcast(str(tmp_path_factory.mktemp("unwritable")) if comm.rank == 0 else None, root=0))

@@ -7,10 +7,14 @@ warm-started continuation from large α to small.
   steps in (log α, log χ²) between the bracketing weights until χ² is within
   :data:`DISCREPANCY_TOLERANCE` of τ N (at most :data:`REFINEMENTS`).  If
   χ² stops falling above τ N (the model cannot fit to the noise level:
-  misspecification), the continuation stops as the L-curve's does (χ²
-  falling by less than :data:`PLATEAU` from one weight to the next, after
-  at least :data:`MIN_LCURVE_POINTS` weights) rather than run all
-  :data:`MAX_WEIGHTS`, and the choice is the L-curve's, reported so.
+  misspecification, discretisation error among it), the continuation stops
+  rather than run all :data:`MAX_WEIGHTS`, as soon as (after at least
+  :data:`MIN_LCURVE_POINTS` weights, the L-curve's need) the decrease of χ²
+  from one weight to the next has slowed so that it will not reach τ N:
+  the limit of χ² as α → 0 extrapolated from the last three weights
+  (Aitken's Δ², exact for χ² − χ²₀ ∝ α^p along the geometric weights) lies
+  above τ N, or χ² did not fall at the last weight; the choice is then the
+  L-curve's, reported so.
 - Otherwise the L-curve: α falls by :data:`STEP` until χ² changes by less
   than :data:`PLATEAU` per step (at least :data:`MIN_LCURVE_POINTS`
   weights), and the choice is the point of largest curvature of
@@ -76,14 +80,43 @@ def _closest(path, target):
     return min(path, key=lambda e: abs(np.log(e["chi2"] / target)))
 
 
+def _smallest_chi2(path, k):
+    """χ² at the ``k`` smallest weights of the path, smallest α last."""
+    return [e["chi2"] for e in sorted(path, key=lambda e: e["alpha"])[:k]][::-1]
+
+
 def stalled(path):
-    """Whether χ² has stopped falling along the continuation: at least
+    """Whether χ² has levelled off (the L-curve's end): at least
     :data:`MIN_LCURVE_POINTS` weights, and χ² at the smallest α within
     :data:`PLATEAU` of χ² at the next smallest."""
     if len(path) < MIN_LCURVE_POINTS:
         return False
-    by_alpha = sorted(path, key=lambda e: e["alpha"])
-    return abs(by_alpha[1]["chi2"] - by_alpha[0]["chi2"]) < PLATEAU * by_alpha[1]["chi2"]
+    before, last = _smallest_chi2(path, 2)
+    return abs(before - last) < PLATEAU * before
+
+
+def limit_chi2(path):
+    """χ² as α → 0 extrapolated from the three smallest weights of the path
+    (Aitken's Δ²), or None while χ² falls no slower from one weight to the
+    next (no limit in sight); χ² itself if it did not fall at the last weight."""
+    c1, c2, c3 = _smallest_chi2(path, 3)
+    d1, d2 = c1 - c2, c2 - c3
+    if d2 <= 0:
+        return c3
+    if d2 >= d1:
+        return None
+    rho = d2 / d1
+    return c3 - d2 * rho / (1 - rho)
+
+
+def unreachable(path, target):
+    """Whether the continuation should give up on χ² = ``target``: at least
+    :data:`MIN_LCURVE_POINTS` weights, none at or below it, and
+    :func:`limit_chi2` above it."""
+    if len(path) < MIN_LCURVE_POINTS or any(e["chi2"] <= target for e in path):
+        return False
+    limit = limit_chi2(path)
+    return limit is not None and limit > target
 
 
 def next_weight(path, alpha0, target=None, fixed=None):
@@ -99,7 +132,7 @@ def next_weight(path, alpha0, target=None, fixed=None):
         return None if stalled(path) else smallest["alpha"] * STEP
     above, below = _bracket(path, target)
     if below is None:
-        return None if stalled(path) else smallest["alpha"] * STEP
+        return None if unreachable(path, target) else smallest["alpha"] * STEP
     if above is None:
         return max(e["alpha"] for e in path) / STEP
     if abs(_closest(path, target)["chi2"] / target - 1) <= DISCREPANCY_TOLERANCE:
@@ -133,7 +166,8 @@ def choose(path, target=None, fixed=None):
     best = order[max(inner, key=lambda i: k[i])]
     why = "L-curve: largest curvature of (log χ², log ∫|∇_Γ m|²)"
     if target is not None:
-        stop = (f"χ² fell by less than {PLATEAU:.0%} from one weight to the next" if stalled(path)
+        stop = (f"the limit of χ² as α → 0 extrapolated from the last three weights, "
+                f"{limit_chi2(path):.4g}, lies above τ N" if unreachable(path, target)
                 else f"the continuation's {MAX_WEIGHTS} weights were used")
         why += (f" (the discrepancy principle's χ² = τ N = {target:.4g} was not reached: smallest χ² "
                 f"{min(e['chi2'] for e in path):.4g}; the model does not fit to the noise level; the "
