@@ -124,8 +124,8 @@ def main():
     print(f"inversion: {truth.model.problem.dofs()} DOFs, {truth.controls.size} control DOFs (h_cell {args.h}); "
           f"its contractility at the true interface data {truth.contractility:.6g} ({floor:+.2%}: the floor)",
           flush=True)
-    header = ("beads", "noise", "‖m−m*‖/‖m*‖", "C/C*−1", "α", "criterion", "χ²/N", "weights", "iterations",
-              "assemblies", "lin. solves", "fwd solves", "s")
+    header = ("beads", "noise", "‖m−m*‖/‖m*‖", "C/C*−1", "α", "criterion", "χ²/N", "noise's χ²/N", "weights",
+              "iterations", "assemblies", "lin. solves", "fwd solves", "s")
     print("| " + " | ".join(header) + " |\n|" + " --- |" * len(header), flush=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -133,7 +133,8 @@ def main():
             for n in counts:
                 rng = np.random.default_rng(1000 * n + round(1e4 * noise))
                 sigma = noise * np.abs(u[:n]).max()
-                measured = u[:n] + sigma * rng.standard_normal(u[:n].shape)
+                z = rng.standard_normal(u[:n].shape)
+                measured = u[:n] + sigma * z
                 path = bead_file(Path(tmp) / f"beads-{n}-{noise}.csv", x[:n], measured, sigma)
                 tic = time.perf_counter()
                 res = invert_field(coarse, path, Path(tmp) / f"out-{n}-{noise}", max_iterations=args.max_iterations)
@@ -143,7 +144,8 @@ def main():
                 weights = alpha["path"]
                 row = (n, f"{noise:.0%}", f"{truth.surface_error(res):.2%}",
                        f"{res['tractions']['contractility'] / C_true - 1:+.2%}", f"{alpha['value']:.3g}",
-                       alpha["criterion"].split(":")[0], f"{res['chi2'] / measured.size:.3g}", len(weights),
+                       alpha["criterion"].split(":")[0], f"{res['chi2'] / measured.size:.4f}",
+                       f"{np.mean(z**2):.4f}" if noise else "—", len(weights),
                        sum(e["iterations"] for e in weights), res["cost"]["jacobian_assemblies"],
                        res["cost"]["linear_solves"],
                        "{jacobian_assemblies:.0f} / {linear_solves:.0f}".format(**res["cost_in_forward_solves"]),
@@ -151,8 +153,10 @@ def main():
                 rows.append(row)
                 print("| " + " | ".join(map(str, row)) + " |", flush=True)
     truth.model.destroy()
-    print("(fwd solves: the PDE work in Jacobian assemblies / linear solves, each over one forward solve from rest "
-          "at the chosen fit; s: wall seconds of the whole inversion, all weights)")
+    print("(noise's χ²/N: that of the noise draw alone, Σ(e/σ)²/N, which the fit's χ² at small α falls below "
+          "by about the control DOFs' count over N; where it exceeds τ = 1 the discrepancy principle cannot be "
+          "met and α is the L-curve's.  fwd solves: the PDE work in Jacobian assemblies / linear solves, each "
+          "over one forward solve from rest at the chosen fit; s: wall seconds of the whole inversion, all weights)")
 
 
 if __name__ == "__main__":
