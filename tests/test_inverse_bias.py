@@ -67,7 +67,7 @@ def test_linear_tfm_in_a_fibrous_gel_overestimates_contraction_and_underestimate
     x = shell(300)
     truth = Contraction.from_volume(0.2, 0.8)
     loading = {"volume_contraction": 0.2, "beta": 0.8}
-    fine = BeadModel(spheroid(0.06, 0.3, PAPER_GEL, loading), x)
+    fine = BeadModel(spheroid(0.06, 0.3, material=PAPER_GEL, loading=loading), x)
     u = fine.displacements(np.array([truth.epsilon_a, truth.epsilon_b, 0.02, -0.01, 0.03]))
     C_true = contractility(*nodal_forces(fine.problem))
     fine.destroy()
