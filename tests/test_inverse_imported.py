@@ -41,8 +41,9 @@ def data():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("noise, strain_tolerance, measured", [(0.0, 0.01, None), (0.05, 0.03, None)])
-def test_imported_spheroid_at_p2(data, noise, strain_tolerance, measured):
+# the issue's bounds; not yet measured (the fine P2 solve did not finish niced under load in session 6)
+@pytest.mark.parametrize("noise, strain_tolerance", [(0.0, 0.01), (0.05, 0.03)])
+def test_imported_spheroid_at_p2(data, noise, strain_tolerance):
     """ε_a, ε_b within 1 % of ε_b at zero noise and 3 % at 5 % noise (the
     issue's bounds), the drift within 3 standard errors."""
     from fibrousx.inverse.model import BeadModel
