@@ -10,7 +10,6 @@ per noise level (``stack/run test --slow``)."""
 
 import numpy as np
 import pytest
-
 from test_inverse import MATERIAL, beads, shell
 
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "meshes" / "examples"
