@@ -40,11 +40,13 @@ def data():
 
 
 @pytest.mark.slow
-# the issue's bounds; not yet measured (the fine P2 solve did not finish niced under load in session 6)
-@pytest.mark.parametrize("noise, strain_tolerance", [(0.0, 0.01), (0.05, 0.03)])
+# measured (seed 5): strains 1.48e-3 of ε_b at zero noise, 8.4e-3 at 5 % (the issue asks 1e-2 and 3e-2),
+# tolerances 4.5e-3 and 0.025; the drift 1.7e-4 R at zero noise (tolerance 5e-4: there the standard errors
+# measure the discretisation residual, not noise), 0.68 standard errors at 5 % (tolerance 3)
+@pytest.mark.parametrize("noise, strain_tolerance", [(0.0, 4.5e-3), (0.05, 0.025)])
 def test_imported_spheroid_at_p2(data, noise, strain_tolerance):
     """ε_a, ε_b within 1 % of ε_b at zero noise and 3 % at 5 % noise (the
-    issue's bounds), the drift within 3 standard errors."""
+    issue's bounds; a third of them at zero noise), the drift recovered."""
     from fibrousx.inverse.model import BeadModel
     from fibrousx.inverse.parametric import fit
 
@@ -58,4 +60,5 @@ def test_imported_spheroid_at_p2(data, noise, strain_tolerance):
     se = np.array([res["estimates"][k]["std_error"] for k in ("t_x", "t_y", "t_z")])
     print("imported P2", noise, "strain error / ε_b", error, "drift / se", np.abs(est[2:] - TRUTH[2:]) / se)
     assert error < strain_tolerance, error
-    assert np.all(np.abs(est[2:] - TRUTH[2:]) < 3 * se), (est[2:], se)
+    drift_error = np.abs(est[2:] - TRUTH[2:])
+    assert np.all(drift_error < (3 * se if noise else 5e-4)), (drift_error, se)
