@@ -144,7 +144,7 @@ def main():
                 weights = alpha["path"]
                 row = (n, f"{noise:.0%}", f"{truth.surface_error(res):.2%}",
                        f"{res['tractions']['contractility'] / C_true - 1:+.2%}", f"{alpha['value']:.3g}",
-                       alpha["criterion"].split(":")[0], f"{res['chi2'] / measured.size:.4f}",
+                       alpha["criterion"].split(":")[0], f"{res['chi2'] / measured.size:{'.4f' if noise else '.3g'}}",
                        f"{np.mean(z**2):.4f}" if noise else "—", len(weights),
                        sum(e["iterations"] for e in weights), res["cost"]["jacobian_assemblies"],
                        res["cost"]["linear_solves"],
@@ -153,7 +153,7 @@ def main():
                 rows.append(row)
                 print("| " + " | ".join(map(str, row)) + " |", flush=True)
     truth.model.destroy()
-    print("(noise's χ²/N: that of the noise draw alone, Σ(e/σ)²/N, which the fit's χ² at small α falls below "
+    print("(χ²/N at the chosen α, in units of σ² with noise, of R² without; noise's χ²/N: that of the noise draw alone, Σ(e/σ)²/N, which the fit's χ² at small α falls below "
           "by about the control DOFs' count over N; where it exceeds τ = 1 the discrepancy principle cannot be "
           "met and α is the L-curve's.  fwd solves: the PDE work in Jacobian assemblies / linear solves, each "
           "over one forward solve from rest at the chosen fit; s: wall seconds of the whole inversion, all weights)")
