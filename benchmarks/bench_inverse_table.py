@@ -153,7 +153,8 @@ def main():
                 rows.append(row)
                 print("| " + " | ".join(map(str, row)) + " |", flush=True)
     truth.model.destroy()
-    print("(χ²/N at the chosen α, in units of σ² with noise, of R² without; noise's χ²/N: that of the noise draw alone, Σ(e/σ)²/N, which the fit's χ² at small α falls below "
+    print("(χ²/N at the chosen α, in units of σ² with noise, of R² without; noise's χ²/N: that of the noise "
+          "draw alone, Σ(e/σ)²/N, which the fit's χ² at small α falls below "
           "by about the control DOFs' count over N; where it exceeds τ = 1 the discrepancy principle cannot be "
           "met and α is the L-curve's.  fwd solves: the PDE work in Jacobian assemblies / linear solves, each "
           "over one forward solve from rest at the chosen fit; s: wall seconds of the whole inversion, all weights)")
