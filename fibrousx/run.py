@@ -374,12 +374,14 @@ def write_vtx(problem, out: Path, files: dict):
     mesh in the user's length unit while writing."""
     import dolfinx.io
 
+    from fibrousx import compat
+
     mesh = problem.mesh.mesh
     x = mesh.geometry.x
     reference = x.copy()
     # twice the arrays (coordinates, connectivity and values of each file) and 128 kB for metadata
     # (a 120-cell P1 case: 48 kB of arrays by this count, its two files 48 kB)
-    arrays = sum(x.size + mesh.geometry.dofmap.size + sum(f.x.array.size for f in functions)
+    arrays = sum(x.size + compat.geometry_dofmap(mesh).size + sum(f.x.array.size for f in functions)
                  for functions in files.values())
     need = 2 * 8 * mesh.comm.allreduce(arrays) + 2**17
     agree(mesh.comm, lambda: check_room(out, need), root_only=True)
