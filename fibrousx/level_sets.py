@@ -140,7 +140,11 @@ def boundary_facets(mesh, facets=None, curved=False):
     if curved and coords.shape[1] == 6:  # a quadratic triangle: each edge node to its edge's place
         vertex = coords[:, :3]
         middles = np.stack([(vertex[:, j] + vertex[:, k]) / 2 for j, k in ((1, 2), (0, 2), (0, 1))], axis=1)
-        nearest = np.linalg.norm(coords[:, 3:, None] - middles[:, None], axis=-1).argmin(axis=1)  # node → edge
+        nearest = np.linalg.norm(coords[:, 3:, None] - middles[:, None], axis=-1).argmin(axis=2)  # node → edge
+        mixed = int(np.count_nonzero((np.sort(nearest, axis=1) != np.arange(3)).any(axis=1)))
+        if mixed:
+            raise RuntimeError(f"{mixed} of {len(coords)} quadratic facets have two edge nodes nearest the "
+                               "same edge's midpoint: their edge nodes cannot be ordered by edge")
         edge_nodes = np.empty_like(coords[:, 3:])
         np.put_along_axis(edge_nodes, nearest[..., None], coords[:, 3:], axis=1)
         coords = np.concatenate([vertex, edge_nodes], axis=1)
@@ -148,11 +152,25 @@ def boundary_facets(mesh, facets=None, curved=False):
     return np.concatenate(gathered) if gathered else coords
 
 
+def _triangle_crossings(origin, direction, p0, e1, e2, eps=1e-9):
+    """Möller–Trumbore: where the line origin + t·direction meets the plane
+    of each triangle p0 + ξ e1 + η e2 (K, 3): (whether it does, not
+    parallel to it; ξ; η; t), ξ, η, t 0 where it does not."""
+    pvec = np.cross(direction, e2)
+    det = np.einsum("ij,ij->i", e1, pvec)
+    ok = np.abs(det) > eps * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    inv = np.where(ok, 1 / np.where(ok, det, 1.0), 0.0)
+    tvec = origin - p0
+    qvec = np.cross(tvec, e1)
+    return (ok, np.einsum("ij,ij->i", tvec, pvec) * inv, qvec @ direction * inv,
+            np.einsum("ij,ij->i", e2, qvec) * inv)
+
+
 def ray_facet_crossings(origin, direction, facets, eps=1e-9):
     """Distances t > 0 (sorted) at which the ray origin + t·direction crosses
     the straight ``facets`` (K, tdim, gdim): segments in 2D, triangles in 3D
-    (Möller–Trumbore).  Facets that contain the ray's line (an axis, a
-    symmetry plane) are not crossings."""
+    (:func:`_triangle_crossings`).  Facets that contain the ray's line (an
+    axis, a symmetry plane) are not crossings."""
     o, d = np.asarray(origin, dtype=float), np.asarray(direction, dtype=float)
     p0 = facets[:, 0]
     if facets.shape[-1] == 2:
@@ -164,16 +182,8 @@ def ray_facet_crossings(origin, direction, facets, eps=1e-9):
         t, u = cross(w, e[ok]) / denom[ok], cross(w, d) / denom[ok]
         t = t[(u >= -eps) & (u <= 1 + eps)]
     else:
-        e1, e2 = facets[:, 1] - p0, facets[:, 2] - p0
-        pvec = np.cross(d, e2)
-        det = np.einsum("ij,ij->i", e1, pvec)
-        ok = np.abs(det) > eps * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
-        tvec = o - p0[ok]
-        u = np.einsum("ij,ij->i", tvec, pvec[ok]) / det[ok]
-        qvec = np.cross(tvec, e1[ok])
-        v = qvec @ d / det[ok]
-        t = np.einsum("ij,ij->i", e2[ok], qvec) / det[ok]
-        t = t[(u >= -eps) & (v >= -eps) & (u + v <= 1 + eps)]
+        ok, u, v, t = _triangle_crossings(o, d, p0, facets[:, 1] - p0, facets[:, 2] - p0, eps)
+        t = t[ok & (u >= -eps) & (v >= -eps) & (u + v <= 1 + eps)]
     return np.sort(t[t > eps])
 
 
@@ -204,16 +214,8 @@ def ray_surface_crossings(origin, direction, facets, iterations=20, tol=1e-12):
     if facets.shape[1] != 6:
         return ray_facet_crossings(origin, direction, facets)
     o, d = np.asarray(origin, dtype=float), np.asarray(direction, dtype=float)
-    p0, e1, e2 = facets[:, 0], facets[:, 1] - facets[:, 0], facets[:, 2] - facets[:, 0]
-    pvec = np.cross(d, e2)
-    det = np.einsum("ij,ij->i", e1, pvec)
-    ok = np.abs(det) > 1e-9 * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
-    inv = np.where(ok, 1 / np.where(ok, det, 1.0), 0.0)
-    tvec = o - p0
-    xi = np.einsum("ij,ij->i", tvec, pvec) * inv
-    qvec = np.cross(tvec, e1)
-    eta = qvec @ d * inv
-    t = np.einsum("ij,ij->i", e2, qvec) * inv
+    e1 = facets[:, 1] - facets[:, 0]
+    ok, xi, eta, t = _triangle_crossings(o, d, facets[:, 0], e1, facets[:, 2] - facets[:, 0])
     near = ok & (xi >= -0.25) & (eta >= -0.25) & (xi + eta <= 1.25)
     nodes, xi, eta, t = facets[near], xi[near], eta[near], t[near]
     scale = np.linalg.norm(e1[near], axis=1)
@@ -240,12 +242,39 @@ def _segment_distances(points, a, b):
     return np.linalg.norm(w - t[..., None] * e[None], axis=-1)
 
 
+def _distance_to_quadratic_triangles(points, facets, iterations=30, tol=1e-12):
+    """The distance of each point (N, 3) to the nearest of the quadratic
+    triangles ``facets`` (K, 6, 3): on each triangle the nearest point by
+    Gauss–Newton on (x(ξ, η) − p)·∂x/∂(ξ, η) = 0 from its centroid, kept in
+    the reference triangle (ξ, η ≥ 0, ξ + η ≤ 1) after every step."""
+    n, k = len(points), len(facets)
+    nodes = np.broadcast_to(facets, (n, *facets.shape)).reshape(n * k, 6, 3)
+    p = np.repeat(points, k, axis=0)
+    xi, eta = np.full(n * k, 1 / 3), np.full(n * k, 1 / 3)
+    for _ in range(iterations):
+        x, dxi, deta = _quadratic_triangle(xi, eta, nodes)
+        jacobian = np.stack([dxi, deta], axis=-1)  # (n k, 3, 2)
+        step = -np.einsum("kij,kj->ki", np.linalg.pinv(jacobian), x - p)
+        new_xi = np.clip(xi + step[:, 0], 0.0, 1.0)
+        new_eta = np.clip(eta + step[:, 1], 0.0, 1.0 - new_xi)
+        moved = max(np.abs(new_xi - xi).max(), np.abs(new_eta - eta).max())
+        xi, eta = new_xi, new_eta
+        if moved <= tol:
+            break
+    x = _quadratic_triangle(xi, eta, nodes)[0]
+    return np.linalg.norm(x - p, axis=1).reshape(n, k).min(axis=1)
+
+
 def distance_to_facets(points, facets):
-    """The distance of each point (N, gdim) to the nearest of the straight
-    ``facets`` (K, tdim, gdim): segments in 2D, triangles in 3D (the
-    distance to the plane where the point projects inside, else to the
-    nearest edge)."""
+    """The distance of each point (N, gdim) to the nearest of ``facets``
+    (:func:`boundary_facets`): straight segments in 2D, straight triangles
+    (K, 3, 3) in 3D (the distance to the plane where the point projects
+    inside, else to the nearest edge), or quadratic triangles (K, 6, 3),
+    the curved surface the rays start on
+    (:func:`_distance_to_quadratic_triangles`)."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
+    if facets.shape[1] == 6:
+        return _distance_to_quadratic_triangles(points, facets)
     if facets.shape[-1] == 2:
         return _segment_distances(points, facets[:, 0], facets[:, 1]).min(axis=1)
     p0, e1, e2 = facets[:, 0], facets[:, 1] - facets[:, 0], facets[:, 2] - facets[:, 0]
@@ -265,25 +294,26 @@ def distance_to_facets(points, facets):
     return np.where(inside, np.abs(height), edges).min(axis=1)
 
 
-def _located(mesh, origin, direction, t):
+def _located(mesh, origin, direction, t, tree=None):
     """The first of the distances ``t`` along the ray at which DOLFINx
-    locates a point in the mesh.  A quadratic cell face bulges beyond the
+    locates a point in the mesh (``tree``: its cells' bounding-box tree, if
+    the caller keeps one).  A quadratic cell face bulges beyond the
     convex hull of its nodes (by a third of its edge nodes' offset at its
     centre), and DOLFINx finds a point's cell in that hull: a point on the
     curved surface itself can be in no cell it finds."""
     points = np.asarray(origin, dtype=float) + np.outer(t, direction)
-    inside = np.setdiff1d(np.arange(len(t)), locate(mesh, points)[3])
+    inside = np.setdiff1d(np.arange(len(t)), locate(mesh, points, tree)[3])
     if len(inside) == 0:
         raise ValueError(f"the ray from {tuple(origin)} along {tuple(direction)} does not enter the mesh "
                          f"within {t[-1] - t[0]:.3g} of the cell surface")
     return float(t[inside[0]])
 
 
-def _entry(mesh, origin, direction, t):
+def _entry(mesh, origin, direction, t, tree=None):
     """The ray's entry into the matrix at its crossing ``t`` with the curved
     cell surface, moved on by at most 1e-2 t into the cells DOLFINx finds
     (:func:`_located`)."""
-    return _located(mesh, origin, direction, t * (1 + np.concatenate([[0.0], np.geomspace(1e-9, 1e-2, 15)])))
+    return _located(mesh, origin, direction, t * (1 + np.concatenate([[0.0], np.geomspace(1e-9, 1e-2, 15)])), tree)
 
 
 def ray_facets(problem):
@@ -297,13 +327,14 @@ def ray_facets(problem):
     return boundary_facets(mesh, others), boundary_facets(mesh, cell, curved=True)
 
 
-def ray_through_matrix(problem, direction, facets=None):
+def ray_through_matrix(problem, direction, facets=None, tree=None):
     """The :class:`Ray` from the cell centre along ``direction``: from the
     cell surface (analytic for a spheroidal cell, else the first crossing
     with the mesh's own cell-interface facets, curved ones included:
     :func:`ray_surface_crossings`) to the next crossing of a boundary facet,
-    the cell's again or any other (``facets``: :func:`ray_facets`, if
-    already gathered)."""
+    the cell's again or any other (``facets``: :func:`ray_facets`, and
+    ``tree``: the cells' bounding-box tree, if a caller that casts many
+    rays keeps them)."""
     mesh = problem.mesh.mesh
     centre = np.asarray(problem.cell_centre, dtype=float)
     d = np.asarray(direction, dtype=float)
@@ -316,7 +347,7 @@ def ray_through_matrix(problem, direction, facets=None):
     else:
         if len(crossings) == 0:
             raise ValueError(f"the ray from the cell centre along {tuple(d)} does not cross the cell surface")
-        offset = _entry(mesh, centre, d, float(crossings[0]))
+        offset = _entry(mesh, centre, d, float(crossings[0]), tree)
     scale = float(np.ptp(others.reshape(-1, others.shape[-1]), axis=0).max())
     ends = np.sort(np.concatenate([ray_facet_crossings(centre, d, others), crossings]))
     ends = ends[ends > offset + 1e-9 * scale]
@@ -331,9 +362,10 @@ class Reach:
     """Where a level set crosses a ray: ``distance`` from the cell surface
     along the ray (issue 11 §3), ``from_centre`` the same point's distance
     from the cell centre (NOTES 10's X_t), ``to_surface`` its distance to
-    the nearest cell-interface facet (None unless the facets were given;
-    equal to ``distance`` along a ray normal to the surface, e.g. a
-    spheroid's axes), each censored (> the ray's end) if the level set lies
+    the nearest cell-interface facet, on the curved surface the rays start
+    from for quadratic facets (None unless the facets were given; equal to
+    ``distance`` along a ray normal to the surface, e.g. a spheroid's
+    axes), each censored (> the ray's end) if the level set lies
     beyond the domain; lengths in the problem's (R)."""
 
     distance: float | dict
@@ -368,8 +400,10 @@ def transmission_distance(problem, lambda_c, direction=None, degree=None, sample
     if direction is None:
         direction = np.eye(mesh.geometry.dim)[-1]
     field = largest_stretch(problem, degree) if field is None else field
-    return level_reach(field, ray_through_matrix(problem, direction), lambda_c, samples,
-                       cell=boundary_facets(mesh, problem.mesh.facets("cell")))
+    facets = ray_facets(problem)
+    tree = dolfinx.geometry.bb_tree(mesh, mesh.topology.dim)
+    return level_reach(field, ray_through_matrix(problem, direction, facets, tree), lambda_c, samples, tree,
+                       cell=facets[1])
 
 
 def default_directions(problem, n=91):
@@ -409,7 +443,7 @@ def region_reach(problem, lambda_c, directions=None, degree=None, samples=SAMPLE
     tree = dolfinx.geometry.bb_tree(mesh, mesh.topology.dim)
     facets = ray_facets(problem)
     directions = default_directions(problem) if directions is None else np.asarray(directions, dtype=float)
-    rays = [ray_through_matrix(problem, d, facets) for d in directions]
+    rays = [ray_through_matrix(problem, d, facets, tree) for d in directions]
     t = np.linspace(0.0, 1.0, samples)
     values = measures.point_values(field, np.concatenate([r.points(t * r.length) for r in rays]), tree)
     values = values[:, 0].reshape(len(rays), samples)
@@ -437,14 +471,15 @@ def region_reach(problem, lambda_c, directions=None, degree=None, samples=SAMPLE
     return {"from_centre": float(best), "direction": rays[where].direction.tolist(), "rays": len(rays)}
 
 
-def profile_ray(problem, name) -> Ray:
+def profile_ray(problem, name, tree=None) -> Ray:
     """The geometry's profile line ``name`` as a :class:`Ray` through the
     mesh: from its start on the cell surface, except for a cell without an
     analytic surface (a remeshed surface file: its mesh's surface lies up to
     O(h_cell²/R) off the file's), where it starts at the crossing of the
     line with the mesh's own cell facets nearest the file's surface
     (:func:`ray_surface_crossings`); ``offset``: the start's distance from
-    the cell centre."""
+    the cell centre; ``tree``: the cells' bounding-box tree, if the caller
+    keeps one."""
     start, direction, length = (np.asarray(v, dtype=float) for v in problem.geometry.profile_lines()[name])
     centre = np.asarray(problem.cell_centre, dtype=float)
     geo = problem.geometry
@@ -454,7 +489,8 @@ def profile_ray(problem, name) -> Ray:
         crossings = ray_surface_crossings(origin, direction, cell)
         if len(crossings):
             s = float(np.dot(start - origin, direction))
-            t = _entry(problem.mesh.mesh, origin, direction, float(crossings[np.argmin(np.abs(crossings - s))]))
+            t = _entry(problem.mesh.mesh, origin, direction, float(crossings[np.argmin(np.abs(crossings - s))]),
+                       tree)
             start, length = origin + t * direction, length - (t - s)
     return Ray(start, direction, float(length) * (1 - 1e-9), float(np.linalg.norm(start - centre)))
 
@@ -465,9 +501,9 @@ def sensing_distance(problem, name=None, level=0.1, samples=SAMPLES):
     first falls to ``level``, by brentq on the displacement field; distance
     from the centre (as :func:`fibrousx.measures.sensing_distance`), None if
     u0 = 0, censored beyond the line's end."""
-    ray = profile_ray(problem, name or next(iter(problem.geometry.profile_lines())))
     mesh = problem.mesh.mesh
     tree = dolfinx.geometry.bb_tree(mesh, mesh.topology.dim)
+    ray = profile_ray(problem, name or next(iter(problem.geometry.profile_lines())), tree)
     along = lambda s: measures.point_values(problem.u, ray.points(s), tree) @ ray.direction  # noqa: E731
     u0 = float(along(np.zeros(1))[0])
     if u0 == 0:
