@@ -63,7 +63,7 @@ def test_a_case_with_an_error_estimate_bounds_its_true_error(tmp_path):
     ``error_estimate = "coarser"``: results.json holds the estimate of u
     along each profile line (X0 to 3 X0) and of X_t; each exceeds the
     true error (against the radial BVP: the largest over 1 ≤ X ≤ 3 for u)
-    and is within 30× of it."""
+    and is within 2× of its measured ratio to it."""
     case = Case.from_dict({
         "geometry": {"type": "AxisymmetricCell", "L": 20.0, "outer": "sphere", "h_cell": 0.3, "growth": 0.6},
         "material": {"type": "FibrousWang", **FINITE}, "loading": {"epsilon_a": 0.25, "epsilon_b": 0.25},
@@ -80,6 +80,9 @@ def test_a_case_with_an_error_estimate_bounds_its_true_error(tmp_path):
     ratios = {name: estimate["measures"][name]["error"] / true[name] for name in true}
     print("estimate / true error:", {name: f"{estimate['measures'][name]['error']:.2e} / {true[name]:.2e}"
                                      for name in true})
-    # measured: estimate/true error 3.2 (u along r), 4.9 (u along z), 8.0 (X_t); asserted ≥ 1 (a bound) and ≤ 30
-    assert all(1 <= r <= 30 for r in ratios.values()), ratios
+    # measured: estimate/true error 3.2 (u along r), 4.9 (u along z), 8.0 (X_t); asserted ≥ 1 (a bound) and at
+    # most twice the measured ratio (6.5, 10, 16): the safety factor 3 over Richardson, times the formal orders'
+    # misfit on this mesh
+    upper = {"u_r": 6.5, "u_z": 10.0, "X_t_over_R": 16.0}
+    assert all(1 <= ratios[name] <= upper[name] for name in upper), ratios
     assert estimate["other_mesh"]["h_cell"] == pytest.approx(0.3 * math.sqrt(2))

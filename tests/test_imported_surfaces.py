@@ -34,19 +34,21 @@ def model(request):
 
 def test_the_cell_surface_edge_nodes_lie_on_the_file_surface_near_their_edges(model):
     """Each cell triangle's edge node is the file surface's nearest point to
-    its edge's midpoint: on the surface (to VTK's round-off), and off the
-    midpoint by the surface's sag only.  gmsh's own placement (through the
+    its edge's midpoint: on the surface (to round-off, measured by brute
+    force over the file's triangles, not by VTK's locator that placed
+    them), and off the midpoint by the surface's sag only.  gmsh's own placement (through the
     discrete surface's patch parametrisation) put one node of the spheroid
     at h_cell 0.35R 0.41R off its edge, for edges 0.33R long."""
     g = model.geometry
     facets = level_sets.boundary_facets(model.mesh.mesh, model.mesh.facets("cell"), curved=True)
-    nodes = facets.reshape(-1, 3)
-    on_surface = np.linalg.norm(g.cell_surface.closest_points(nodes) - nodes, axis=1).max()
+    nodes = np.unique(facets.reshape(-1, 3), axis=0)
+    triangles = g.cell_surface.vertices[g.cell_surface.faces]  # the file's, distances by brute force (not VTK's)
+    on_surface = max(level_sets.distance_to_facets(chunk, triangles).max() for chunk in np.array_split(nodes, 40))
     v = facets[:, :3]
     midpoints = np.stack([(v[:, j] + v[:, k]) / 2 for j, k in ((1, 2), (0, 2), (0, 1))], axis=1)
     off = np.linalg.norm(facets[:, 3:] - midpoints, axis=-1).max() / np.linalg.norm(v[:, 1] - v[:, 0], axis=1).mean()
     print(f"edge nodes: {on_surface:.2e} R from the file's surface; at most {off:.3f} edge lengths off the midpoint")
-    # measured: ≤ 1.1e-15 R from the surface; 0.173 (spheroid), 0.081 (sphere), 0.162 (tif sphere) edge
+    # measured: ≤ 8.2e-16 R from the file's triangles (all the cell facets' nodes, vertices too); 0.173 (spheroid), 0.081 (sphere), 0.162 (tif sphere) edge
     # lengths off the midpoint (gmsh's placement: 1.25 for the spheroid); tolerances 1e-12 R, 0.5
     assert on_surface < 1e-12
     assert off < 0.5
