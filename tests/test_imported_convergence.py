@@ -4,12 +4,14 @@ field (fibrousx.gridconvergence.scaled), against the exact radial solution
 (fibrousx.verification.spherical, a BVP solved to 1e-9), so that each
 member's error is known and two members give an order: of the L² norm and
 the H¹ seminorm of the displacement error over the gel (P1, default tier),
-and at fixed points (P2, slow tier).  The members are not nested (gmsh
+and at fixed points (P2, slow tier).  The P1 orders are asserted for both
+pairs of members, in a bracket about the formal order and close to the
+other pair's: a sequence out of the asymptotic range (orders 1.94 and
+5.37, or a pair whose error does not move) fails; the P2 fixed-point
+orders, not asymptotic, are asserted in a bracket only.  The members are not nested (gmsh
 remeshes the surface and the gel for each), so each has its own error
-constant: the order of one pair √2 apart scatters far about the formal one
-(measured 0.03 and 3.57 for P1 in L², formal 2), and only the order over
-the family's whole range is asserted, in a bracket about the formal order.
-The sequences here are not in the asymptotic range pair by pair."""
+constant; in a gel only 0.5R thick (a ball of 1.5R) the P1 L² errors at
+h 0.35, 0.25, 0.175R were 20.3, 5.89, 5.83 % (orders 3.57, 0.03)."""
 
 import math
 from pathlib import Path
@@ -92,26 +94,22 @@ def family_errors(base, factors, degree, L):
 
 
 def test_an_imported_sphere_converges_in_l2_and_h1_at_p1():
-    """Neo-Hookean gel, ball of radius 1.5R (fixed), 10 % isotropic
+    """Neo-Hookean gel, ball of radius 2R (fixed), 10 % isotropic
     contraction, P1 on a straight-sided mesh; a uniform size field
-    h_cell = h_max = 0.35R times 1/2, 1/√2, 1 (7 254, 3 252, 1 347 dofs).
-    The order of the L² error (formal 2) and of the H¹-seminorm error
-    (formal 1) over the factor 2 from the coarsest to the finest member."""
-    base = ImportedCell(surface=str(EXAMPLES / "sphere.stl"), unit="R", gel="sphere", gel_size=1.5, h_cell=0.35,
-                        growth=0.3, h_max=0.35, order=1)
+    h_cell = h_max = 0.3465R times 1/2, 1/√2, 1.  The orders of the L²
+    error (formal 2) and of the H¹-seminorm error (formal 1) of both pairs
+    lie in a bracket about the formal order and agree."""
+    base = ImportedCell(surface=str(EXAMPLES / "sphere.stl"), unit="R", gel="sphere", gel_size=2.0, h_cell=0.3465,
+                        growth=0.3, h_max=0.3465, order=1)
     factors = (0.5, 1 / math.sqrt(2.0), 1.0)
-    l2, h1 = family_errors(base, factors, 1, 1.5)
-    ends = [factors[0], factors[-1]]
-    overall = orders([l2[0], l2[-1]], ends)[0], orders([h1[0], h1[-1]], ends)[0]
-    print(f"L² errors {l2}, pairs' orders {orders(l2, factors)}; H¹ errors {h1}, pairs' orders {orders(h1, factors)}; "
-          f"over the family: {overall}")
-    # measured: L² errors 5.83e-2, 5.89e-2, 2.03e-1 (pairs' orders 0.03, 3.57), order over the family 1.80;
-    # H¹ 0.269, 0.289, 0.496 (0.21, 1.56), 0.885.  Brackets: formal ± 0.4 (L² [1.6, 2.4], H¹ [0.6, 1.4]): a floor
-    # over the whole range (order near 0) or one pair's order taken for the family's (3.57) fails.  Not
-    # asymptotic: the finer pair's L² error barely moves (0.03), which the bracket over the family does not
-    # see.  The finest L² error < 0.12 (measured 5.8e-2, tolerance 2×)
-    assert 1.6 <= overall[0] <= 2.4 and 0.6 <= overall[1] <= 1.4, overall
-    assert l2[0] < 0.12
+    l2, h1 = family_errors(base, factors, 1, 2.0)
+    p_l2, p_h1 = orders(l2, factors), orders(h1, factors)
+    print(f"L² errors {l2}, orders {p_l2}; H¹ errors {h1}, orders {p_h1}")
+    # measured (17 211, 6 825, 3 021 dofs): L² errors 2.99e-2, 5.88e-2, 1.24e-1, orders 1.95, 2.16; H¹ 0.236, 0.325,
+    # 0.471, orders 0.93, 1.07.  Asserted: each L² order in 2 ± 0.4 and within 0.5 of the other (1.94 and 5.37 fail,
+    # as do 3.57 and 0.03 of the thin gel), each H¹ order in 1 ± 0.3, within 0.3 of the other
+    assert np.all(np.abs(p_l2 - 2) <= 0.4) and np.ptp(p_l2) <= 0.5, p_l2
+    assert np.all(np.abs(p_h1 - 1) <= 0.3) and np.ptp(p_h1) <= 0.3, p_h1
 
 
 @pytest.mark.slow  # three 3D P2 solves, 7 600–16 500 dofs: 17 min niced on the loaded 2-core machine
