@@ -43,6 +43,10 @@ from fibrousx import compat, measures
 from fibrousx.results import censored, is_censored
 from fibrousx.sampling import locate
 
+#: A crossing of the mesh's cell facets this close (relative) to a spheroidal
+#: cell's analytic surface is that surface (:func:`ray_through_matrix`).
+SURFACE_GAP = 1e-2
+
 #: Samples along a ray that bracket its first crossing (a gap in the level set
 #: shorter than length/SAMPLES can be missed).
 SAMPLES = 400
@@ -344,6 +348,9 @@ def ray_through_matrix(problem, direction, facets=None, tree=None):
     crossings = ray_surface_crossings(centre, d, cell)
     if getattr(geo, "a", None) is not None and getattr(geo, "b", None) is not None:  # spheroid (x/a)² + (z/b)² = 1
         offset = 1.0 / np.sqrt(np.sum(d[:-1] ** 2) / geo.a**2 + d[-1] ** 2 / geo.b**2)
+        # the mesh's curved cell surface lies off the analytic one by O(h³): its crossing there is the start, not
+        # an end (a ray 1e-7 long was censored at once)
+        crossings = crossings[np.abs(crossings - offset) > SURFACE_GAP * offset]
     else:
         if len(crossings) == 0:
             raise ValueError(f"the ray from the cell centre along {tuple(d)} does not cross the cell surface")

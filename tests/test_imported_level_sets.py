@@ -85,3 +85,20 @@ def test_quadratic_facets_edge_nodes_are_ordered_by_edge_or_refused(model, monke
     monkeypatch.setattr(compat, "entity_nodes", twice)
     with pytest.raises(RuntimeError, match=r"1 of \d+ quadratic facets have two edge nodes nearest the same edge"):
         level_sets.boundary_facets(mesh, cell, curved=True)
+
+
+def test_rays_from_an_analytic_spheroid_start_on_it_and_run_to_the_box():
+    """FullBoxCell's spheroid (α = 0.5, box 4R, h_cell 0.35R, P2): each of
+    region_reach's 182 rays starts on the analytic surface and runs to the
+    box; the mesh's own curved cell surface, crossed within O(h³) of that
+    start, is not the ray's end (it was: rays 1.1e-7 to 7.4e-6 R long, and
+    X_t of a 5 % contraction censored at 1.37R, the start of one of them)."""
+    from test_imported_spheroid import analytic
+
+    g = analytic()
+    box = types.SimpleNamespace(geometry=g, mesh=meshing.mesh(g), cell_centre=np.zeros(3), degree=2)
+    facets = level_sets.ray_facets(box)
+    lengths = [level_sets.ray_through_matrix(box, d, facets).length for d in level_sets.default_directions(box)]
+    print(f"shortest ray {min(lengths):.3f} R")
+    # measured: 2.460 R (4R − b = 2.41R along the long axis is the shortest possible), tolerance: > 2.4 R
+    assert min(lengths) > 2.4
