@@ -34,30 +34,30 @@ def analytic():
     return FullBoxCell.spheroid(alpha=ALPHA, L=4.0, **SIZES)
 
 
-def model(name):
+def model(name, contraction=CONTRACTION):
     """(geometry, load) of one of MODELS: the STL or the mask in a box of
     half-width 4R (rollers), FullBoxCell at the same size field, or the
     axisymmetric cylinder r, |z| ≤ 4R (rollers) at h_cell 0.05R."""
     if name in ("stl", "mask"):
         surface = EXAMPLES / f"spheroid.{'stl' if name == 'stl' else 'tif'}"
         return ImportedCell(surface=str(surface), unit="R", gel_size=4.0, **SIZES), \
-            PrincipalContraction.prolate(CONTRACTION)
+            PrincipalContraction.prolate(contraction)
     if name == "box":
-        return analytic(), CONTRACTION
-    return AxisymmetricCell.spheroid(alpha=ALPHA, L=4.0, h_cell=0.05, growth=0.1, h_max=0.5, order=2), CONTRACTION
+        return analytic(), contraction
+    return AxisymmetricCell.spheroid(alpha=ALPHA, L=4.0, h_cell=0.05, growth=0.1, h_max=0.5, order=2), contraction
 
 
-def profiles(name):
+def profiles(name, contraction=CONTRACTION):
     """u·e/u0 at GAPS beyond the surface along x, y (from a) and z (from b),
     each profile in units of its own surface displacement u0 = ε·semi-axis
     (3, len(GAPS)), and X_t/R (or the error DOLFINx raised finding it)."""
-    geometry, load = model(name)
+    geometry, load = model(name, contraction)
     p = CellProblem(geometry, FIBROUS, load, degree=2, petsc_options=LU)
     steps = p.solve()
     assert steps[-1].converged and steps[-1].load == pytest.approx(1.0)
     a, b = analytic().a, analytic().b
     reach = np.outer(GAPS, np.ones(3)) + np.array([a, a, b])  # distances from the centre, profiles x, y, z
-    u0 = np.array([CONTRACTION.epsilon_a * a, CONTRACTION.epsilon_a * a, CONTRACTION.epsilon_b * b])
+    u0 = np.array([contraction.epsilon_a * a, contraction.epsilon_a * a, contraction.epsilon_b * b])
     if name == "reference":  # (r, z): x and y are r
         values = measures.point_values(p.u, np.array([[X, 0.0] for X in reach[:, 0]] + [[0.0, X] for X in reach[:, 2]]))
         u = np.array([values[:3, 0], values[:3, 0], values[3:, 1]])
@@ -109,3 +109,19 @@ def test_spheroid_stl_and_mask_match_the_analytic_spheroid_and_the_axisymmetric_
     # reference's (> 4.379R): not a measurable reach at this load and box
     for k in ("stl", "mask", "box"):
         assert x_t[k] == {"bound": ">", "value": pytest.approx(x_t["box"]["value"], abs=1.5e-10)}, x_t
+
+
+@pytest.mark.slow  # three 3D P2 solves (3-4 min each niced at load 10) and a refined axisymmetric one
+def test_spheroid_stl_and_mask_reach_x_t_within_the_analytic_meshs_error():
+    """The same meshes at 5 % volume contraction (β = 0.5), where the
+    aligned region ends inside the box: X_t/R of the STL and of the mask
+    differ from FullBoxCell's by no more than a multiple of the box's own
+    mesh error, its difference from the axisymmetric reference."""
+    x_t = {name: profiles(name, Contraction.from_volume(0.05, 0.5))[1] for name in MODELS}
+    print("X_t/R:", x_t)
+    assert all(isinstance(x, float) for x in x_t.values()), x_t
+    mesh_error = abs(x_t["box"] - x_t["reference"])
+    # measured X_t/R: STL 2.066, mask 1.940, box 2.017, reference 2.183: the box's mesh error 0.166; STL − box
+    # +0.049 (0.29 of it), mask − box −0.077 (0.46 of it); asserted within the box's mesh error (1×)
+    for k in ("stl", "mask"):
+        assert abs(x_t[k] - x_t["box"]) <= mesh_error, (k, x_t)
