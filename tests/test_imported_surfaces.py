@@ -48,8 +48,9 @@ def test_the_cell_surface_edge_nodes_lie_on_the_file_surface_near_their_edges(mo
     midpoints = np.stack([(v[:, j] + v[:, k]) / 2 for j, k in ((1, 2), (0, 2), (0, 1))], axis=1)
     off = np.linalg.norm(facets[:, 3:] - midpoints, axis=-1).max() / np.linalg.norm(v[:, 1] - v[:, 0], axis=1).mean()
     print(f"edge nodes: {on_surface:.2e} R from the file's surface; at most {off:.3f} edge lengths off the midpoint")
-    # measured: ≤ 8.2e-16 R from the file's triangles (all the cell facets' nodes, vertices too); 0.173 (spheroid), 0.081 (sphere), 0.162 (tif sphere) edge
-    # lengths off the midpoint (gmsh's placement: 1.25 for the spheroid); tolerances 1e-12 R, 0.5
+    # measured: ≤ 8.2e-16 R from the file's triangles (all the cell facets' nodes, vertices too); 0.173
+    # (spheroid), 0.081 (sphere), 0.162 (tif sphere) edge lengths off the midpoint (gmsh's placement: 1.25 for
+    # the spheroid); tolerances 1e-12 R, 0.5
     assert on_surface < 1e-12
     assert off < 0.5
 
