@@ -178,7 +178,8 @@ def main():
               f"{sum(s.iterations for s in steps)} ({', '.join(str(s.iterations) for s in ok)})")
         print(f"  Jacobian assemblies {counts.jacobians}, residual assemblies {counts.residuals}, "
               f"linear solves {counts.linear_solves}, CG iterations {counts.linear_iterations} "
-              f"({counts.linear_iterations / max(counts.linear_solves, 1):.0f} per solve)")
+              f"({counts.linear_iterations / max(counts.linear_solves, 1):.0f} per solve); states refused by the "
+              f"check {counts.refused}")
         print(f"  Jacobian assembly {jac:.1f} s, residual assembly {res:.1f} s, objective {obj:.1f} s, "
               f"GAMG set-up (PCSetUp, {ev['PCSetUp'][1]}) {pcs:.1f} s, CG (KSPSolve - PCSetUp) {ksp - pcs:.1f} s, "
               f"rest {t_solve - jac - res - obj - ksp:.1f} s")

@@ -43,11 +43,11 @@ class Counts:
     :meth:`install` (wraps its callbacks, so SNES calls the counted ones)."""
 
     def __init__(self):
-        self.jacobians = self.residuals = self.linear_solves = self.linear_iterations = 0
+        self.jacobians = self.residuals = self.linear_solves = self.linear_iterations = self.refused = 0
 
     def install(self):
         residual, jacobian, solve = NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve
-        lift, linearised = NewtonSolver._meet_dirichlet_data, NewtonSolver.linearised
+        lift, linearised, check = NewtonSolver._meet_dirichlet_data, NewtonSolver.linearised, NewtonSolver._check
         counts = self
 
         def counted_residual(solver, snes, x, b):
@@ -66,12 +66,9 @@ class Counts:
 
         def counted_solve(solver):
             result = solve(solver)
-            # SNES's own linear solves and the lift's, then the check's one (it runs after SNES)
+            # SNES's own linear solves and the lift's
             counts.linear_solves += result.iterations
-            counts.linear_iterations += solver.snes.getLinearSolveIterations()
-            if result.converged or result.reason.startswith("REFUSED"):
-                counts.linear_solves += 1
-                counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
+            counts.linear_iterations += result.linear_iterations
             return result
 
         NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve = (
@@ -82,7 +79,14 @@ class Counts:
             counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
             return state
 
+        def counted_check(solver, result, iterations):  # its linear solve; a state SNES called converged refused
+            check(solver, result, iterations)
+            counts.linear_solves += 1
+            counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
+            counts.refused += result.reason.startswith("REFUSED")
+
         NewtonSolver._meet_dirichlet_data, NewtonSolver.linearised = counted_lift, counted_linearised
+        NewtonSolver._check = counted_check
 
 
 def timed_problem(geometry, contraction):
@@ -123,7 +127,8 @@ def run(case, fields=None, h=None, **stepping):
         print(f"  load steps {len(ok)} accepted, {len(steps) - len(ok)} failed; Newton iterations {its} "
               f"(accepted: {', '.join(str(s.iterations) for s in ok)}; max {max(s.iterations for s in ok)})")
         print(f"  Jacobian assemblies {counts.jacobians}, residual assemblies {counts.residuals}, "
-              f"linear solves {counts.linear_solves} (KSP iterations {counts.linear_iterations})")
+              f"linear solves {counts.linear_solves} (KSP iterations {counts.linear_iterations}); "
+              f"states refused by the check {counts.refused}")
         print(f"  mesh {mesh_seconds:.2f} s, forms and set-up {setup:.2f} s, "
               f"solve {solve:.2f} s (CPU {cpu:.2f} s, load average {os.getloadavg()[0]:.1f}); "
               f"peak memory (sum over ranks) {mem:.0f} MiB")

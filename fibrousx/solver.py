@@ -17,6 +17,17 @@ would make at most :data:`UPDATE_TOLERANCE` of the largest displacement.
 Both are ratios of like quantities, so they do not depend on the units of
 the problem.  Otherwise the solve counts as diverged (reason
 ``REFUSED_RESIDUAL`` or ``REFUSED_UPDATE``) and load stepping cuts back.
+
+SNES stops by the same criterion (:meth:`NewtonSolver._converged`, reason
+``CONVERGED_RELATIVE_TO_REACTION``): the free residual at most
+:data:`RESIDUAL_TOLERANCE` of the reaction, the Dirichlet data met and the
+next correction predicted from the last two (Deuflhard) at most
+:data:`UPDATE_TOLERANCE` of the displacement; so an inexact linear solve
+(Eisenstat–Walker forcing terms) cannot end SNES at a state the check then
+refuses on its residual.  Given ``snes_atol``, ``snes_rtol``, ``snes_stol``
+or ``snes_convergence_test``, SNES uses its own tests instead.  The check
+stays the final guard (its correction is a linear solve of its own, to the
+linear solver's tolerance).
 """
 
 from __future__ import annotations
@@ -46,6 +57,10 @@ RESIDUAL_TOLERANCE = 1e-8
 UPDATE_TOLERANCE = 1e-8
 
 _SNES_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
+_KSP_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
+#: SNES's own tests, used instead of the check's criterion when one of these is given.
+SNES_TOLERANCES = ("snes_atol", "snes_rtol", "snes_stol", "snes_convergence_test")
+CONVERGED_RELATIVE_TO_REACTION = "CONVERGED_RELATIVE_TO_REACTION"
 
 
 class SolverOptionsError(UserError):
@@ -55,6 +70,12 @@ class SolverOptionsError(UserError):
 
 class ConvergenceError(RuntimeError):
     """Load stepping could not reach the full load."""
+
+
+class LinearSolveError(RuntimeError):
+    """A linear solve outside SNES (the linearised step of
+    :meth:`NewtonSolver.linearised` or the step onto the Dirichlet data)
+    stopped without converging; the message names the KSP's reason."""
 
 
 def take_petsc_options(argv, prefix="fibrousx_"):
@@ -136,7 +157,9 @@ class SolveResult:
     """One solve: ``reason`` is SNES's (e.g. ``"CONVERGED_FNORM_RELATIVE"``),
     or ``"REFUSED_RESIDUAL"`` / ``"REFUSED_UPDATE"`` when SNES reported
     convergence and the check refused it (``message`` says why, with both
-    numbers); ``residual`` and ``update`` are the checked ratios."""
+    numbers); ``residual`` and ``update`` are the checked ratios;
+    ``linear_iterations`` those of SNES's linear solves (all of them, when
+    a refused state was iterated on)."""
 
     converged: bool
     iterations: int
@@ -145,6 +168,7 @@ class SolveResult:
     residual: float = math.nan
     update: float = math.nan
     message: str = ""
+    linear_iterations: int = 0
 
 
 def _reason_name(reason: int) -> str:
@@ -164,6 +188,9 @@ class NewtonSolver:
         self.A = dolfinx.fem.petsc.create_matrix(self.J)
         self.x = self.b.duplicate()
         self._r, self._dx = self.b.duplicate(), self.b.duplicate()  # for the check
+        self._R, self._R_at = self.b.duplicate(), self.b.duplicate()  # R(x) without Dirichlet conditions, its x
+        self._R_fresh = False
+        self._check_failure = ""  # why the check's linear solve failed, if it did
         owned = self.b.getLocalSize()  # local DOF numbers: the owned ones first, then the ghosts
         self._free = np.ones(owned, dtype=bool)  # owned DOFs without a Dirichlet condition
         for bc in bcs:
@@ -210,6 +237,9 @@ class NewtonSolver:
         self._lift = energy is not None and (kind == "newtontr" or (kind == "newtonls" and search != "basic"))
         if energy is not None:
             self.snes.setObjective(self._objective)
+        self._own_test = kind != "ksponly" and not any(k in {**(options or {}), **user} for k in SNES_TOLERANCES)
+        if self._own_test:
+            self.snes.setConvergenceTest(self._converged)
 
     def _residual(self, snes, x, b):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
@@ -218,9 +248,67 @@ class NewtonSolver:
         with b.localForm() as bl:
             bl.set(0.0)
         dolfinx.fem.petsc.assemble_vector(b, self.R)
+        with b.localForm() as bl, self._R.localForm() as Rl:  # for the convergence test, before the lifting
+            bl.copy(Rl)
+        x.copy(self._R_at)
+        self._R_fresh = True
         dolfinx.fem.petsc.apply_lifting(b, [self.J], bcs=[self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         compat.set_bc(b, self.bcs, x, -1.0)
+
+    def _converged(self, snes, it, norms):
+        """SNES's convergence test: the check's criterion (module docstring)
+        at SNES's iterate x_k after k ≥ 1 Newton steps y_1 … y_k.  The free
+        residual relative to the reaction is the check's own number; the
+        update test takes the larger of the Dirichlet data's miss ‖x − g‖∞
+        on the constrained DOFs and the next correction predicted from the
+        contraction of the last two, ‖y_k‖∞ min(1, ‖y_k‖∞ / ‖y_{k−1}‖∞)
+        (Deuflhard), both relative to max(‖x‖∞, ‖g‖∞).  Divergence as in
+        SNES's own test: a residual norm not finite or above
+        ``snes_divergence_tolerance`` times the first."""
+        fnorm = norms[2]
+        if it == 0:
+            self._first_norm, self._last_update = fnorm, None
+        if not math.isfinite(fnorm):
+            return PETSc.SNES.ConvergedReason.DIVERGED_FNORM_NAN
+        dtol = float(self._options["snes_divergence_tolerance"])
+        if it > 0 and dtol > 0 and fnorm > dtol * self._first_norm:
+            return PETSc.SNES.ConvergedReason.DIVERGED_DTOL
+        if it == 0:  # no correction yet to test
+            return PETSc.SNES.ConvergedReason.ITERATING
+        x = snes.getSolution()
+        if not (self._R_fresh and self._R_at.equal(x)):  # a line search's last residual was at another state
+            self._residual(snes, x, self._r)
+        self._R_fresh = False  # its ghosts are added below, once
+        residual = self._free_to_reaction(self._R)
+        y = snes.getSolutionUpdate().norm(PETSc.NormType.NORM_INFINITY)
+        previous, self._last_update = self._last_update, y
+        predicted = y * min(1.0, _ratio(y, previous)) if previous is not None else y
+        held = ~self._free
+        xa, fa = x.array_r, snes.getFunction()[0].array_r  # the function is x − g on the constrained DOFs
+        local = [np.max(np.abs(xa), initial=0.0), np.max(np.abs(xa[held] - fa[held]), initial=0.0),
+                 np.max(np.abs(fa[held]), initial=0.0)]
+        xmax, gmax, miss = self.u.function_space.mesh.comm.allreduce(np.array(local), op=MPI.MAX)
+        update = _ratio(max(miss, predicted), max(xmax, gmax))
+        if residual <= self.residual_tolerance and update <= self.update_tolerance:
+            return PETSc.SNES.ConvergedReason.CONVERGED_FNORM_RELATIVE
+        return PETSc.SNES.ConvergedReason.ITERATING
+
+    def _reason(self, code) -> str:
+        """The name of SNES's reason ``code``."""
+        if self._own_test and code == PETSc.SNES.ConvergedReason.CONVERGED_FNORM_RELATIVE:
+            return CONVERGED_RELATIVE_TO_REACTION
+        return _reason_name(code)
+
+    def _free_to_reaction(self, r) -> float:
+        """‖R_free‖₂ / ‖R_D‖₂ of ``r``, the residual assembled without
+        Dirichlet conditions (each rank's contributions: their ghosts are
+        added here)."""
+        r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        values = r.array_r
+        free, held = self.u.function_space.mesh.comm.allreduce(
+            np.array([values[self._free] @ values[self._free], values[~self._free] @ values[~self._free]]))
+        return _ratio(math.sqrt(free), math.sqrt(held))
 
     def _objective(self, snes, x):
         """The total energy Π at ``x`` (SNES's objective for line searches)."""
@@ -240,18 +328,27 @@ class NewtonSolver:
         """Newton from the current ``u``, then the check of the module
         docstring; a failed or refused solve leaves ``u`` as it was.
 
-        SNES's relative tolerance is relative to the first residual of the
-        step, which after a large increment can be 10³ times the reaction:
-        SNES may then stop one iteration short of the check.  A state SNES
-        calls converged and the check refuses is therefore iterated on (SNES
-        again from there, within ``snes_max_it`` iterations in all) while
-        that takes at least one more iteration, rather than thrown away."""
+        SNES stops by the check's criterion, but its update test is a
+        prediction (the check solves for the correction), and under SNES's
+        own tests its relative tolerance is relative to the first residual
+        of the step, which after a large increment can be 10³ times the
+        reaction: SNES may then stop one iteration short of the check.  A
+        state SNES calls converged and the check refuses is therefore
+        iterated on (SNES again from there, within ``snes_max_it``
+        iterations in all) while that takes at least one more iteration,
+        rather than thrown away.  A linear solve that fails is a failed
+        solve (``DIVERGED_LINEAR_SOLVE``, the message naming the KSP's
+        reason)."""
         self._norms = []
         start = self.u.x.array.copy()
         self.u.x.petsc_vec.copy(self.x)
-        iterations = lifted = self._meet_dirichlet_data()
+        try:
+            iterations = lifted = self._meet_dirichlet_data()
+        except LinearSolveError as exc:
+            self.u.x.array[:] = start
+            return SolveResult(False, 1, "DIVERGED_LINEAR_SOLVE", list(self._norms), message=str(exc))
         max_it = int(self._options["snes_max_it"])
-        resumed = False
+        resumed, linear = False, 0
         while True:
             first = len(self._norms)
             self.snes.solve(None, self.x)
@@ -259,12 +356,15 @@ class NewtonSolver:
                 del self._norms[first]
             done = self.snes.getIterationNumber()
             code = self.snes.getConvergedReason()
-            result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations + done, _reason_name(code),
-                                 list(self._norms))
+            linear += self.snes.getLinearSolveIterations()
+            result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations + done, self._reason(code),
+                                 list(self._norms), linear_iterations=linear)
             if result.converged:
                 self.x.copy(self.u.x.petsc_vec)
                 self.u.x.scatter_forward()
                 self._check(result, done + lifted)  # the Jacobian last assembled is at x if that is > 0
+            elif code == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE:
+                result.message = self._linear_failure(f"Newton iteration {iterations + done + 1}")
             iterations, lifted, resumed = result.iterations, 0, True
             if (result.converged or not result.reason.startswith("REFUSED") or done == 0
                     or iterations >= max_it or self.kind == "ksponly"):
@@ -290,20 +390,24 @@ class NewtonSolver:
         compat.set_bc(d, self.bcs, self.x, 1.0)  # g − x at the constrained DOFs
         if d.norm(PETSc.NormType.NORM_INFINITY) == 0:
             return 0
-        first = self._newton_step()
+        first = self._newton_step("the step onto the Dirichlet data")
         self._residual(self.snes, self.x, self.b)  # SNES's relative test: relative to the first residual still
         self.snes.setTolerances(rtol=float(self._options["snes_rtol"]) * _ratio(first, self.b.norm()))
         return 1
 
-    def _newton_step(self) -> float:
+    def _newton_step(self, what) -> float:
         """One full Newton step on ``x`` (a fresh Jacobian), landing exactly on
-        the Dirichlet data; returns the residual norm before it."""
+        the Dirichlet data; returns the residual norm before it.  Raises
+        :class:`LinearSolveError` (naming ``what``) if the linear solve
+        stops without converging, leaving ``x`` as it was."""
         self._residual(self.snes, self.x, self.b)
         self._norms.append(self.b.norm())
         self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
         ksp.setOperators(self.A)
         ksp.solve(self.b, self._dx)
+        if ksp.getConvergedReason() < 0:
+            raise LinearSolveError(self._linear_failure(what))
         self.x.axpy(-1.0, self._dx)
         compat.set_bc(self.x, self.bcs, None, 1.0)  # exactly g, whatever the linear solver's tolerance
         return self._norms[-1]
@@ -311,16 +415,26 @@ class NewtonSolver:
     def linearised(self) -> np.ndarray:
         """The state one Newton step from ``u`` at the current load (from a
         stress-free ``u``: the small-strain solution), with its ghosts;
-        ``u`` is left as it was."""
+        ``u`` is left as it was.  Raises :class:`LinearSolveError` if the
+        linear solve stops without converging."""
         self._norms = []
         start = self.u.x.array.copy()
         self.u.x.petsc_vec.copy(self.x)
-        self._newton_step()
-        self.x.copy(self.u.x.petsc_vec)
-        self.u.x.scatter_forward()
-        step = self.u.x.array.copy()
-        self.u.x.array[:] = start
+        try:
+            self._newton_step("the linearised step")
+            self.x.copy(self.u.x.petsc_vec)
+            self.u.x.scatter_forward()
+            step = self.u.x.array.copy()
+        finally:
+            self.u.x.array[:] = start  # the residual callback wrote x into u
         return step
+
+    def _linear_failure(self, what) -> str:
+        """Why the KSP's last solve failed, in ``what``."""
+        ksp = self.snes.getKSP()
+        reason = ksp.getConvergedReason()
+        return (f"the linear solver ({ksp.getType()}, preconditioner {ksp.getPC().getType()}) stopped with "
+                f"{_KSP_REASONS.get(reason, str(reason))} after {ksp.getIterationNumber()} iterations in {what}")
 
     def check(self, iterations) -> tuple[float, float]:
         """(‖R_free‖₂ / ‖R_D‖₂, ‖δ‖∞ / max(‖u‖∞, ‖g‖∞)) at the current ``u``.
@@ -335,17 +449,14 @@ class NewtonSolver:
         all of u, and no error).  At the constrained DOFs δ = g − u, so a state that
         misses the Dirichlet data g fails.  Norms over the owned DOFs of all
         ranks; a ratio with a zero denominator is 0 if its numerator is 0,
-        else inf, as is the correction if its linear solve fails.
+        else inf, as is the correction if its linear solve fails (the
+        refusal's message then names the KSP's reason).
         """
         r, dx = self._r, self._dx
         with r.localForm() as local:
             local.set(0.0)
         dolfinx.fem.petsc.assemble_vector(r, self.R)
-        r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        comm = self.u.function_space.mesh.comm
-        values = r.array_r
-        free, held = comm.allreduce(np.array([values[self._free] @ values[self._free],
-                                              values[~self._free] @ values[~self._free]]))
+        residual = self._free_to_reaction(r)
         dx.set(0.0)
         compat.set_bc(dx, self.bcs, None, 1.0)
         scale = max(dx.norm(PETSc.NormType.NORM_INFINITY), self.x.norm(PETSc.NormType.NORM_INFINITY))
@@ -359,8 +470,10 @@ class NewtonSolver:
             ksp.setTolerances(rtol=float(self._options.get("ksp_rtol", 1e-8)))
         ksp.solve(r, dx)
         self.snes.setUseEW(ew)
-        correction = dx.norm(PETSc.NormType.NORM_INFINITY) if ksp.getConvergedReason() > 0 else math.inf
-        return _ratio(math.sqrt(free), math.sqrt(held)), _ratio(correction, scale)
+        failed = ksp.getConvergedReason() < 0
+        self._check_failure = self._linear_failure("the check's correction") if failed else ""
+        correction = math.inf if failed else dx.norm(PETSc.NormType.NORM_INFINITY)
+        return residual, _ratio(correction, scale)
 
     def _check(self, result, iterations):
         result.residual, result.update = self.check(iterations)
@@ -371,14 +484,15 @@ class NewtonSolver:
             result.converged = False
             result.reason = f"REFUSED_{failed[0].upper()}"
             checks = " and ".join(failed) + (" checks" if len(failed) > 1 else " check")
-            result.message = (f"SNES reported {_reason_name(self.snes.getConvergedReason())}, but the {checks} "
+            result.message = (f"SNES reported {self._reason(self.snes.getConvergedReason())}, but the {checks} "
                               f"failed: free-DOF residual {result.residual:.3g} of the reaction (tolerance "
                               f"{self.residual_tolerance:g}), next Newton correction {result.update:.3g} of the "
-                              f"displacement (tolerance {self.update_tolerance:g})")
+                              f"displacement (tolerance {self.update_tolerance:g})"
+                              + (f"; {self._check_failure}" if self._check_failure else ""))
 
     def destroy(self):
         self._cleanup()
-        for obj in (self.snes, self.A, self.b, self.x, self._r, self._dx):
+        for obj in (self.snes, self.A, self.b, self.x, self._r, self._dx, self._R, self._R_at):
             obj.destroy()
 
 
@@ -424,7 +538,13 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     increment); if that changes λ1 anywhere by more than Δ, the increment
     is shortened in proportion (not below ``min_increment``) before it is
     attempted, and the step starts from the linearised state scaled to it
-    (one Newton iteration of the step).  After every converged step the
+    (one Newton iteration of the step).  The linearised state is linear in
+    the increment (the load enters linearly), so it is computed once: a
+    retry of the first step starts from it scaled to the shorter increment.
+    A linearised step whose linear solve fails is a failed attempt (reason
+    ``DIVERGED_LINEAR_SOLVE``, the message naming the KSP's reason), cut
+    back like any other, and the retries start from the last converged
+    state.  After every converged step the
     increment then grows by ``growth`` whatever the iterations.  With Δ the
     distance of the fibres' switch-on from λ = 1, the first step stays below
     it (where the linearised state overshoots into the stiff fibre law,
@@ -441,6 +561,7 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     previous, t_previous = None, None  # the converged state before ``saved``
     t, dt, steps = 0.0, min(initial_increment, 1.0), []
     controlled = stretch is not None and max_stretch_change is not None
+    linear = None  # the first step's linearised change per unit load; False if its linear solve failed
     if controlled:
         at_start = stretch()
 
@@ -453,24 +574,28 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
 
     while t < 1.0 - 1e-12:
         dt = min(dt, 1.0 - t)
-        extra = 0
+        extra, direction, res = 0, None, None
+        tic = time.perf_counter()
         if previous is not None:  # secant predictor from the last two converged states
             direction = (saved - previous) / (t - t_previous)
-        elif controlled:  # the first step: the linearised state, shortened to the bound
+        elif controlled and linear is None:  # the first step: the linearised state, once
             set_load(t + dt)
-            direction = (solver.linearised() - saved) / dt
             extra = 1
+            try:
+                linear = (solver.linearised() - saved) / dt
+            except LinearSolveError as exc:
+                linear, res = False, SolveResult(False, extra, "DIVERGED_LINEAR_SOLVE", message=str(exc))
+        if previous is None and controlled and linear is not False:  # shortened to the bound
+            direction = linear
             predicted = change(saved + dt * direction)
             if predicted > max_stretch_change:  # never below the smallest increment
                 dt = max(dt * max_stretch_change / predicted, min(min_increment, dt))
-        else:
-            direction = None
-        if direction is not None:
-            u.x.array[:] = saved + dt * direction
-        set_load(t + dt)
-        tic = time.perf_counter()
-        res = solver.solve()
-        res.iterations += extra
+        if res is None:
+            if direction is not None:
+                u.x.array[:] = saved + dt * direction
+            set_load(t + dt)
+            res = solver.solve()
+            res.iterations += extra
         if not res.converged and relax is not None and dt / 2 < min_increment:
             u.x.array[:] = saved
             res = relax(solver)

@@ -25,16 +25,19 @@ def test_the_check_solves_its_correction_to_ksp_rtol_under_eisenstat_walker():
     """With loose forcing terms (at most 0.5) SNES's last linear solves are
     loose, but the check's correction solves J δ = r to ksp_rtol 1e-8 (in
     CG's preconditioned norm): measured ‖J δ − r‖/‖r‖ 6.6e-9 (serial),
-    tolerance 2e-8; the forcing terms stay on for the next solve."""
+    tolerance 2e-8; the forcing terms stay on for the next solve.  SNES
+    stops by the check's own criterion, so the check refuses no state."""
     problem = octant({"snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 0.5, "snes_ksp_ew_rtolmax": 0.5})
     solver = problem.solver
     assert solver.snes.getUseEW()
-    # the old stepping (no step control): with forcing terms as loose as 0.5 the step control's
-    # short first increments end in SNES's absolute test with a free residual of 6.2e-8 of the
-    # (small) reaction, which the check refuses until the increment falls below its minimum
-    # (measured after the merge of the two); EW with the README's cap 1e-2 converges either way
-    steps = problem.solve(max_stretch_change=None)
-    assert all(s.converged for s in steps)
+    refused = []
+    check = solver._check
+    solver._check = lambda result, its: (check(result, its), refused.append(result.reason.startswith("REFUSED")))
+    # the default stepping (step control): before SNES stopped by the check's criterion, its
+    # absolute test ended the short first increments at a free residual of 6.2e-8 of the (small)
+    # reaction, which the check refused until the increment fell below its minimum
+    steps = problem.solve()
+    assert all(s.converged for s in steps) and not any(refused)
     residual = relative_linear_residual(solver)
     if MPI.COMM_WORLD.rank == 0:
         print(f"check's linear residual {residual:.2e}, update ratios {[f'{s.update:.1e}' for s in steps]}")
