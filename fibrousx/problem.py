@@ -42,9 +42,12 @@ from fibrousx.surface_loads import surface_cells
 
 #: The growth of the increment after each converged step, and the largest
 #: increment, under the step control on the largest stretch (measured on the
-#: sphere and spheroid of benchmarks/bench_newton.py: growth 3, 4, 5 took
-#: 19, 19, 21 and 38, 30, 33 Newton iterations).
-STEP_CONTROL = {"growth": 4.0, "max_increment": 1.0}
+#: sphere and spheroid of benchmarks/bench_newton.py, a step that would leave
+#: less than half of itself stretched to the full load: growth 4, 5, 6, 8,
+#: 10 took 19, 20, 21, 17, 17 and 30, 32, 28, 27, 28 Newton iterations;
+#: without that rule growth 3, 4, 5, 6, 8, 12 took 19, 19, 21, 21, 21, 17
+#: and 38, 30, 33, 33, 27, 29).
+STEP_CONTROL = {"growth": 8.0, "max_increment": 1.0}
 
 
 @dataclass(frozen=True)
@@ -172,8 +175,8 @@ class CellProblem:
         with the bound Δ = λ1 − 1: the first step keeps the linearised
         largest stretch below the switch-on, and the increments after it
         grow by :data:`STEP_CONTROL` up to the full load (benchmarks/
-        bench_newton.py: 19 instead of 30 Newton iterations on the sphere,
-        30 instead of 40 on the α = 2/3 spheroid).  ``stepping`` overrides
+        bench_newton.py: 17 instead of 30 Newton iterations on the sphere,
+        27 instead of 40 on the α = 2/3 spheroid).  ``stepping`` overrides
         any of these.  Not with ``snes_type = ksponly``, one linear solve per
         step, which the linearised first step would make two."""
         onset = getattr(getattr(self.material, "fibre_law", None), "lambda_1", None)

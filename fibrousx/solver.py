@@ -21,7 +21,7 @@ the problem.  Otherwise the solve counts as diverged (reason
 SNES stops by the same criterion (:meth:`NewtonSolver._converged`, reason
 ``CONVERGED_RELATIVE_TO_REACTION``): the free residual at most
 :data:`RESIDUAL_TOLERANCE` of the reaction, the Dirichlet data met and the
-next correction predicted from the last two (Deuflhard) at most
+next correction predicted from the last two at most
 :data:`UPDATE_TOLERANCE` of the displacement; so an inexact linear solve
 (Eisenstat–Walker forcing terms) cannot end SNES at a state the check then
 refuses on its residual.  Given ``snes_atol``, ``snes_rtol``, ``snes_stol``
@@ -262,8 +262,12 @@ class NewtonSolver:
         residual relative to the reaction is the check's own number; the
         update test takes the larger of the Dirichlet data's miss ‖x − g‖∞
         on the constrained DOFs and the next correction predicted from the
-        contraction of the last two, ‖y_k‖∞ min(1, ‖y_k‖∞ / ‖y_{k−1}‖∞)
-        (Deuflhard), both relative to max(‖x‖∞, ‖g‖∞).  Divergence as in
+        last two at Newton's quadratic rate, ‖y_k‖∞ θ² with θ = min(1,
+        ‖y_k‖∞ / ‖y_{k−1}‖∞) (‖y_1‖∞ itself after one), both relative to
+        max(‖x‖∞, ‖g‖∞).  (Deuflhard's linear-rate estimate ‖y_k‖∞ θ cost
+        the 35 349-DOF octant of benchmarks/bench_3d.py 2 Newton iterations
+        more than SNES's old tests, 22 for 20, where the check's correction
+        was already 7.6e-10.)  Divergence as in
         SNES's own test: a residual norm not finite or above
         ``snes_divergence_tolerance`` times the first."""
         fnorm = norms[2]
@@ -283,7 +287,7 @@ class NewtonSolver:
         residual = self._free_to_reaction(self._R)
         y = snes.getSolutionUpdate().norm(PETSc.NormType.NORM_INFINITY)
         previous, self._last_update = self._last_update, y
-        predicted = y * min(1.0, _ratio(y, previous)) if previous is not None else y
+        predicted = y * min(1.0, _ratio(y, previous)) ** 2 if previous is not None else y
         held = ~self._free
         xa, fa = x.array_r, snes.getFunction()[0].array_r  # the function is x − g on the constrained DOFs
         local = [np.max(np.abs(xa), initial=0.0), np.max(np.abs(xa[held] - fa[held]), initial=0.0),
@@ -545,7 +549,10 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     ``DIVERGED_LINEAR_SOLVE``, the message naming the KSP's reason), cut
     back like any other, and the retries start from the last converged
     state.  After every converged step the
-    increment then grows by ``growth`` whatever the iterations.  With Δ the
+    increment then grows by ``growth`` whatever the iterations, and a step
+    that would leave less than half of itself to the full load is
+    stretched to it (a last step costs about as many iterations, however
+    short).  With Δ the
     distance of the fibres' switch-on from λ = 1, the first step stays below
     it (where the linearised state overshoots into the stiff fibre law,
     Newton needs 17 iterations on the α = 2/3 spheroid; below it, 3) and
@@ -609,6 +616,8 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
             saved[:] = u.x.array
             if controlled or res.iterations <= easy_iterations:
                 dt = min(dt * growth, max_increment)
+            if controlled and 1.0 - t - dt < dt / 2:  # no sliver of a last step
+                dt = min(1.0 - t, max_increment)
         else:
             u.x.array[:] = saved
             dt /= 2

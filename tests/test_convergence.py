@@ -4,7 +4,7 @@ The solver's own check refuses what SNES calls converged when it is not
 (a single linear solve of a nonlinear problem, a loose absolute tolerance),
 and the results do not depend on the units of the moduli or the lengths,
 because the problem is solved in units of E_b and R.  One small
-axisymmetric case (a spherical fibrous cell in a box, P1, 26 Newton
+axisymmetric case (a spherical fibrous cell in a box, P1, 17 Newton
 iterations), one compiled form set: the material parameters are Constants,
 the geometries differ only in their unit.
 """
@@ -110,14 +110,16 @@ def relative_difference(a, b):
 
 
 def test_converged_steps_pass_the_check_with_a_margin(reference):
-    """The accepted steps of the reference case: free residual ≤ 7.4e-10 of
-    the reaction, next Newton correction ≤ 4.3e-11 of u (measured, the
-    second of the step control's 3 steps; 5.4e-13 and 1.4e-13 with the 4
-    steps of 0.25 before it), below the tolerances (1e-8)."""
+    """The accepted steps of the reference case: free residual ≤ 2.0e-9 of
+    the reaction, next Newton correction ≤ 1.5e-10 of u (measured, the last
+    of the step control's 3 steps, which SNES's convergence test, the
+    check's criterion, ends one iteration before SNES's old relative and
+    absolute tests: 6 for 7; 7.4e-10 and 4.3e-11 before), below the
+    tolerances (1e-8)."""
     steps = reference["steps"]
     assert steps and all(s["converged"] for s in steps)
-    assert max(s["residual"] for s in steps) < 2.2e-9  # measured 7.4e-10
-    assert max(s["update"] for s in steps) < 1.3e-10  # measured 4.3e-11
+    assert max(s["residual"] for s in steps) < 6e-9  # measured 2.0e-9
+    assert max(s["update"] for s in steps) < 4.5e-10  # measured 1.5e-10
 
 
 @pytest.mark.parametrize("E_b", [1e-12, 1e-6, 1e6, 1e12])

@@ -13,8 +13,9 @@ MATERIAL = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.04, m=30.0)
 
 def test_newton_iterations_to_the_full_load_stay_bounded():
     """α = 2/3, β = 1 spheroid, h = R/5 at the cell, 55 % volume contraction:
-    4 load steps, no cut-back, measured 30 Newton iterations (3, 9, 9, 9;
-    before the step control on the largest stretch 38: 16, 8, 7, 7).
+    3 load steps, no cut-back, measured 26 Newton iterations (3, 12, 11;
+    30 with growth 4 and 4 steps: 3, 9, 9, 9; before the step control on the
+    largest stretch 38: 16, 8, 7, 7).
     PETSc's critical-point line search took 33 (13, 7, 6, 7) but lost the
     quadratic tail (tests/test_cells.py), its backtracking on the energy
     diverged; a default that needs more iterations, or a predictor that
@@ -25,7 +26,7 @@ def test_newton_iterations_to_the_full_load_stay_bounded():
     its = [s.iterations for s in steps]
     print(f"Newton iterations {sum(its)} {its}")
     assert all(s.converged for s in steps)
-    assert sum(its) <= 32  # measured 30
-    # steps from the secant predictor: measured ≤ 9; the first, from the
+    assert sum(its) <= 28  # measured 26
+    # steps from the secant predictor: measured ≤ 12; the first, from the
     # linearised state below the fibres' switch-on: 3
-    assert max(its[1:]) <= 10 and its[0] <= 4
+    assert max(its[1:]) <= 13 and its[0] <= 4

@@ -92,9 +92,10 @@ def spheroids():
 
 def test_the_step_control_converges_to_the_same_field_in_fewer_iterations(spheroids):
     """Same final displacement well within the convergence check's tolerance
-    (1e-8): measured max |Δu| / max |u| = 1.6e-13, asserted < 1e-10; both
-    states pass the check (measured ≤ 6.1e-13).  Newton iterations measured
-    30 (3, 9, 9, 9) against 38 (16, 8, 7, 7), asserted ≤ 32."""
+    (1e-8): measured max |Δu| / max |u| = 4.3e-11, asserted < 1e-10; both
+    states pass the check (measured ≤ 5.7e-10).  Newton iterations measured
+    26 (3, 12, 11) against 37 (15, 8, 7, 7), asserted ≤ 28 (with growth 4:
+    30, 3, 9, 9, 9, and 1.6e-13)."""
     (controlled, u, check), (plain, u0, check0) = spheroids["controlled"], spheroids["iterations"]
     difference = np.max(np.abs(u - u0)) / np.max(np.abs(u0))
     its, its0 = sum(s.iterations for s in controlled), sum(s.iterations for s in plain)
@@ -103,7 +104,7 @@ def test_the_step_control_converges_to_the_same_field_in_fewer_iterations(sphero
     assert all(s.converged for s in controlled) and all(s.converged for s in plain)
     assert difference < 1e-10
     assert max(check) <= 1e-8 and max(check0) <= 1e-8
-    assert its <= 32 and its < its0
+    assert its <= 28 and its < its0
 
 
 def test_a_state_refused_by_the_check_is_iterated_on_not_cut_back():
