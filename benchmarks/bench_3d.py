@@ -9,9 +9,10 @@ residual assembly, GAMG set-up, CG), counts, memory per DOF.
                                          # the whole α = 2/3 cell in [−L, L]³, no symmetry
     stack/run mpirun -n 2 python3 benchmarks/bench_3d.py protrusion --contraction 0.3   # about 300 k DOFs
                                          # the shipped protrusion cell in a box of half-width 10 R
-    stack/run python3 benchmarks/bench_3d.py octant --h 0.3 -fibrousx_snes_ksp_ew \
-        -fibrousx_snes_ksp_ew_rtol0 1e-2 -fibrousx_snes_ksp_ew_rtolmax 1e-2      # inexact Newton
-    ... -fibrousx_snes_rtol 1e-12      # with it at 318 k DOFs: SNES's 1e-10 stops before the check's 1e-8
+    stack/run python3 benchmarks/bench_3d.py octant --h 0.3 -fibrousx_snes_ksp_ew false   # CG to 1e-8 always
+    stack/run python3 benchmarks/bench_3d.py octant --h 0.3 -fibrousx_snes_ksp_ew_rtol0 0.5 \
+        -fibrousx_snes_ksp_ew_rtolmax 0.5      # looser forcing terms than the default's 1e-2
+    ... -fibrousx_snes_rtol 1e-10      # SNES's own tests (relative to a step's first residual) instead
     stack/run python3 benchmarks/bench_3d.py box --h 0.1 --mesh-only   # make the mesh, count DOFs, no solve
 
 Material λc = 1.04, χ = 50, m = 30, default λt; the octant holds a sphere

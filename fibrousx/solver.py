@@ -115,16 +115,20 @@ def default_options(gdim: int, linear: bool) -> dict:
     if gdim == 2:
         opts.update({"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"})
     else:
-        # CG to 1e-8 in every Newton iteration.  Inexact Newton (snes_ksp_ew,
-        # forcing terms at most 1e-2) took 43 % less CPU time at 35 k DOFs, but
-        # at 318 k (2 ranks) SNES stopped (CONVERGED_FNORM_RELATIVE: 1e-10 of a
-        # step's first residual, which the Dirichlet data dominate) after an
-        # inexact last step, with a free residual 2.7e-8–1.3e-7 of the reaction,
-        # and the check refused five steps in a row (benchmarks/bench_3d.py):
-        # not the default until SNES stops relative to the reaction.
+        # CG + GAMG; for a nonlinear problem inexact Newton, CG to the
+        # Eisenstat–Walker forcing terms capped at 1e-2 (ksp_rtol 1e-8 for the
+        # linearised step and the check's correction).  Safe since SNES stops
+        # by the check's criterion: at 35 349 DOFs (benchmarks/bench_3d.py) 426
+        # CG iterations against 1 440 to 1e-8, 19 Newton iterations for 20,
+        # the field the same to 1.3e-12, no state refused.  Before, SNES's
+        # relative test (1e-10 of a step's first residual, which the Dirichlet
+        # data dominate) stopped at free residuals 2.7e-8–1.3e-7 of the reaction
+        # at 318 k DOFs and the check refused five steps in a row.
         opts.update({"ksp_type": "cg", "ksp_rtol": 1e-8, "ksp_max_it": 1000, "pc_type": "gamg",
                      "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
                      "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg"})
+        if not linear:
+            opts.update({"snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 1e-2, "snes_ksp_ew_rtolmax": 1e-2})
     return opts
 
 
@@ -400,8 +404,9 @@ class NewtonSolver:
         return 1
 
     def _newton_step(self, what) -> float:
-        """One full Newton step on ``x`` (a fresh Jacobian), landing exactly on
-        the Dirichlet data; returns the residual norm before it.  Raises
+        """One full Newton step on ``x`` (a fresh Jacobian, its linear solve
+        to ``ksp_rtol``), landing exactly on the Dirichlet data; returns the
+        residual norm before it.  Raises
         :class:`LinearSolveError` (naming ``what``) if the linear solve
         stops without converging, leaving ``x`` as it was."""
         self._residual(self.snes, self.x, self.b)
@@ -409,7 +414,7 @@ class NewtonSolver:
         self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
         ksp.setOperators(self.A)
-        ksp.solve(self.b, self._dx)
+        self._solve_tightly(self.b, self._dx)
         if ksp.getConvergedReason() < 0:
             raise LinearSolveError(self._linear_failure(what))
         self.x.axpy(-1.0, self._dx)
@@ -432,6 +437,18 @@ class NewtonSolver:
         finally:
             self.u.x.array[:] = start  # the residual callback wrote x into u
         return step
+
+    def _solve_tightly(self, b, x):
+        """The KSP's solve of ``b`` into ``x`` to the linear solver's own
+        tolerance (``ksp_rtol``), not to SNES's last Eisenstat–Walker forcing
+        term, which stays on for SNES's next solve."""
+        ksp = self.snes.getKSP()
+        ew = self.snes.getUseEW()
+        if ew:
+            self.snes.setUseEW(False)
+            ksp.setTolerances(rtol=float(self._options.get("ksp_rtol", 1e-8)))
+        ksp.solve(b, x)
+        self.snes.setUseEW(ew)
 
     def _linear_failure(self, what) -> str:
         """Why the KSP's last solve failed, in ``what``."""
@@ -468,12 +485,7 @@ class NewtonSolver:
         if iterations == 0:
             self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
-        ew = self.snes.getUseEW()
-        if ew:  # the correction to the linear solver's own tolerance, not to the last forcing term
-            self.snes.setUseEW(False)
-            ksp.setTolerances(rtol=float(self._options.get("ksp_rtol", 1e-8)))
-        ksp.solve(r, dx)
-        self.snes.setUseEW(ew)
+        self._solve_tightly(r, dx)
         failed = ksp.getConvergedReason() < 0
         self._check_failure = self._linear_failure("the check's correction") if failed else ""
         correction = math.inf if failed else dx.norm(PETSc.NormType.NORM_INFINITY)

@@ -18,7 +18,7 @@ def test_a_diverged_linear_solve_is_a_failed_step_with_its_reason():
     DIVERGED_LINEAR_SOLVE and the KSP's DIVERGED_MAX_IT after 1 iteration in
     their messages; then the increment falls below the minimum and the error
     names the reason."""
-    problem = octant({"ksp_max_it": 1})
+    problem = octant({"ksp_max_it": 1, "snes_ksp_ew": "false"})
     steps = []
     with pytest.raises(ConvergenceError, match="DIVERGED_MAX_IT after 1 iterations in Newton iteration 1"):
         problem.solve(initial_increment=0.5, min_increment=0.25, report=steps.append)

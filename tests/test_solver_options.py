@@ -1,7 +1,8 @@
 """Solver options that change the path, not the answer: the energy as SNES's
 objective (its derivative is the residual); energy line searches and trust
-regions from an admissible start, reuse of GAMG's hierarchy and inexact
-Newton (Eisenstat–Walker forcing terms) give the default's converged field
+regions from an admissible start, reuse of GAMG's hierarchy and exact
+linear solves (CG to 1e-8 in every Newton iteration instead of the 3D
+default's Eisenstat–Walker forcing terms) give the default's converged field
 within the convergence tolerance.  On the committed 3D octant of tests/test_mpi.py
 (P2, CG + GAMG with more than one level), serial and under mpirun -n 2."""
 
@@ -97,11 +98,11 @@ def test_objective_is_the_energy_whose_derivative_is_the_residual():
 
 
 @pytest.mark.parametrize("options", [
-    {"snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 1e-2, "snes_ksp_ew_rtolmax": 1e-2},
+    {"snes_ksp_ew": "false"},
     {"pc_gamg_reuse_interpolation": "true"},
     {"snes_linesearch_type": "bt"},
     {"snes_type": "newtontr"},
-], ids=["eisenstat-walker", "gamg-reuse", "energy-backtracking", "trust-region"])
+], ids=["exact-linear-solves", "gamg-reuse", "energy-backtracking", "trust-region"])
 def test_option_gives_the_default_field_within_the_convergence_tolerance(default_solution, options):
     """At 60 points: max |u − u_default| ≤ 5e-11 of max |u| for every option
     (measured, serial and 2 ranks); tolerance 1e-8, the update tolerance of
