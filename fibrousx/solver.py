@@ -102,9 +102,12 @@ def _is_number(text):
     return True
 
 
-def default_options(gdim: int, linear: bool) -> dict:
+def default_options(gdim: int, linear: bool, snes_type=None) -> dict:
+    """The default PETSc options for ``gdim`` and a (non)linear problem,
+    solved by ``snes_type`` (default ``ksponly`` if linear, else ``newtonls``)."""
+    snes_type = snes_type or ("ksponly" if linear else "newtonls")
     opts = {
-        "snes_type": "ksponly" if linear else "newtonls",
+        "snes_type": snes_type,
         "snes_linesearch_type": "basic",  # full steps; a diverged step is cut back
         "snes_rtol": 1e-10,
         "snes_atol": 1e-10,
@@ -127,7 +130,9 @@ def default_options(gdim: int, linear: bool) -> dict:
         opts.update({"ksp_type": "cg", "ksp_rtol": 1e-8, "ksp_max_it": 1000, "pc_type": "gamg",
                      "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
                      "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg"})
-        if not linear:
+        # Not for a trust region, whose inexact steps stalled (DIVERGED_TR_DELTA
+        # on the committed octant of tests/test_solver_options.py).
+        if snes_type == "newtonls":
             opts.update({"snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 1e-2, "snes_ksp_ew_rtolmax": 1e-2})
     return opts
 
@@ -209,7 +214,7 @@ class NewtonSolver:
         self.prefix = f"{prefix}{next(_counter)}_"
         db = PETSc.Options()
         user = petsc_options.given(prefix)
-        defaults = default_options(gdim, linear)
+        defaults = default_options(gdim, linear, {**(options or {}), **user}.get("snes_type"))
         self._options = {**defaults, **(options or {}), **user}
         for k, v in self._options.items():
             db[self.prefix + k] = v
