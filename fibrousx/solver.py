@@ -4,7 +4,8 @@
 conditions, nothing about cells.  PETSc options pass through under a prefix
 (default ``fibrousx_``), so ``-fibrousx_ksp_type gmres`` or an options dict
 chooses the linear solver; defaults are LU (MUMPS) in 2D and CG + GAMG with
-the rigid-body near-nullspace in 3D.  Given the total energy Π, SNES has it as its
+the rigid-body near-nullspace in 3D, for a nonlinear problem to
+Eisenstat–Walker forcing terms of at most 1e-2 (inexact Newton).  Given the total energy Π, SNES has it as its
 objective, for the line searches that use one (``bt``, ``cp``) and for trust
 regions (``newtontr``); the default takes full Newton steps.
 
