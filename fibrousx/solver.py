@@ -302,7 +302,9 @@ class NewtonSolver:
         xa, fa = x.array_r, snes.getFunction()[0].array_r  # the function is x − g on the constrained DOFs
         local = [np.max(np.abs(xa), initial=0.0), np.max(np.abs(xa[held] - fa[held]), initial=0.0),
                  np.max(np.abs(fa[held]), initial=0.0)]
-        xmax, gmax, miss = self.u.function_space.mesh.comm.allreduce(np.array(local), op=MPI.MAX)
+        largest = np.empty(3)
+        self.u.function_space.mesh.comm.Allreduce(np.array(local), largest, op=MPI.MAX)
+        xmax, gmax, miss = largest
         update = _ratio(max(miss, predicted), max(xmax, gmax))
         if residual <= self.residual_tolerance and update <= self.update_tolerance:
             return PETSc.SNES.ConvergedReason.CONVERGED_FNORM_RELATIVE
