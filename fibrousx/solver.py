@@ -103,10 +103,12 @@ def _is_number(text):
     return True
 
 
-def default_options(gdim: int, linear: bool, snes_type=None) -> dict:
+def default_options(gdim: int, linear: bool, given=None) -> dict:
     """The default PETSc options for ``gdim`` and a (non)linear problem,
-    solved by ``snes_type`` (default ``ksponly`` if linear, else ``newtonls``)."""
-    snes_type = snes_type or ("ksponly" if linear else "newtonls")
+    beside the ``given`` ones (their SNES and line search types decide
+    whether the linear solves are inexact)."""
+    given = given or {}
+    snes_type = given.get("snes_type") or ("ksponly" if linear else "newtonls")
     opts = {
         "snes_type": snes_type,
         "snes_linesearch_type": "basic",  # full steps; a diverged step is cut back
@@ -131,9 +133,10 @@ def default_options(gdim: int, linear: bool, snes_type=None) -> dict:
         opts.update({"ksp_type": "cg", "ksp_rtol": 1e-8, "ksp_max_it": 1000, "pc_type": "gamg",
                      "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
                      "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg"})
-        # Not for a trust region, whose inexact steps stalled (DIVERGED_TR_DELTA
-        # on the committed octant of tests/test_solver_options.py).
-        if snes_type == "newtonls":
+        # Only with full Newton steps: a trust region's inexact steps stalled
+        # (DIVERGED_TR_DELTA on the committed octant of tests/test_solver_options.py),
+        # and the energy backtracking's (bt) did under mpirun -n 2 (DIVERGED_MAX_IT).
+        if snes_type == "newtonls" and given.get("snes_linesearch_type", "basic") == "basic":
             opts.update({"snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 1e-2, "snes_ksp_ew_rtolmax": 1e-2})
     return opts
 
@@ -215,7 +218,7 @@ class NewtonSolver:
         self.prefix = f"{prefix}{next(_counter)}_"
         db = PETSc.Options()
         user = petsc_options.given(prefix)
-        defaults = default_options(gdim, linear, {**(options or {}), **user}.get("snes_type"))
+        defaults = default_options(gdim, linear, {**(options or {}), **user})
         self._options = {**defaults, **(options or {}), **user}
         for k, v in self._options.items():
             db[self.prefix + k] = v
