@@ -4,7 +4,8 @@
 conditions, nothing about cells.  PETSc options pass through under a prefix
 (default ``fibrousx_``), so ``-fibrousx_ksp_type gmres`` or an options dict
 chooses the linear solver; defaults are LU (MUMPS) in 2D and CG + GAMG with
-the rigid-body near-nullspace in 3D.  Given the total energy Π, SNES has it as its
+the rigid-body near-nullspace in 3D, for a nonlinear problem to
+Eisenstat–Walker forcing terms of at most 1e-2 (inexact Newton).  Given the total energy Π, SNES has it as its
 objective, for the line searches that use one (``bt``, ``cp``) and for trust
 regions (``newtontr``); the default takes full Newton steps.
 
@@ -17,6 +18,17 @@ would make at most :data:`UPDATE_TOLERANCE` of the largest displacement.
 Both are ratios of like quantities, so they do not depend on the units of
 the problem.  Otherwise the solve counts as diverged (reason
 ``REFUSED_RESIDUAL`` or ``REFUSED_UPDATE``) and load stepping cuts back.
+
+SNES stops by the same criterion (:meth:`NewtonSolver._converged`, reason
+``CONVERGED_RELATIVE_TO_REACTION``): the free residual at most
+:data:`RESIDUAL_TOLERANCE` of the reaction, the Dirichlet data met and the
+next correction predicted from the last two at most
+:data:`UPDATE_TOLERANCE` of the displacement; so an inexact linear solve
+(Eisenstat–Walker forcing terms) cannot end SNES at a state the check then
+refuses on its residual.  Given ``snes_atol``, ``snes_rtol``, ``snes_stol``
+or ``snes_convergence_test``, SNES uses its own tests instead.  The check
+stays the final guard (its correction is a linear solve of its own, to the
+linear solver's tolerance).
 """
 
 from __future__ import annotations
@@ -46,6 +58,10 @@ RESIDUAL_TOLERANCE = 1e-8
 UPDATE_TOLERANCE = 1e-8
 
 _SNES_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
+_KSP_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
+#: SNES's own tests, used instead of the check's criterion when one of these is given.
+SNES_TOLERANCES = ("snes_atol", "snes_rtol", "snes_stol", "snes_convergence_test")
+CONVERGED_RELATIVE_TO_REACTION = "CONVERGED_RELATIVE_TO_REACTION"
 
 
 class SolverOptionsError(UserError):
@@ -55,6 +71,12 @@ class SolverOptionsError(UserError):
 
 class ConvergenceError(RuntimeError):
     """Load stepping could not reach the full load."""
+
+
+class LinearSolveError(RuntimeError):
+    """A linear solve outside SNES (the linearised step of
+    :meth:`NewtonSolver.linearised` or the step onto the Dirichlet data)
+    stopped without converging; the message names the KSP's reason."""
 
 
 def take_petsc_options(argv, prefix="fibrousx_"):
@@ -81,9 +103,14 @@ def _is_number(text):
     return True
 
 
-def default_options(gdim: int, linear: bool) -> dict:
+def default_options(gdim: int, linear: bool, given=None) -> dict:
+    """The default PETSc options for ``gdim`` and a (non)linear problem,
+    beside the ``given`` ones (their SNES and line search types decide
+    whether the linear solves are inexact)."""
+    given = given or {}
+    snes_type = given.get("snes_type") or ("ksponly" if linear else "newtonls")
     opts = {
-        "snes_type": "ksponly" if linear else "newtonls",
+        "snes_type": snes_type,
         "snes_linesearch_type": "basic",  # full steps; a diverged step is cut back
         "snes_rtol": 1e-10,
         "snes_atol": 1e-10,
@@ -94,16 +121,23 @@ def default_options(gdim: int, linear: bool) -> dict:
     if gdim == 2:
         opts.update({"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"})
     else:
-        # CG to 1e-8 in every Newton iteration.  Inexact Newton (snes_ksp_ew,
-        # forcing terms at most 1e-2) took 43 % less CPU time at 35 k DOFs, but
-        # at 318 k (2 ranks) SNES stopped (CONVERGED_FNORM_RELATIVE: 1e-10 of a
-        # step's first residual, which the Dirichlet data dominate) after an
-        # inexact last step, with a free residual 2.7e-8–1.3e-7 of the reaction,
-        # and the check refused five steps in a row (benchmarks/bench_3d.py):
-        # not the default until SNES stops relative to the reaction.
+        # CG + GAMG; for a nonlinear problem inexact Newton, CG to the
+        # Eisenstat–Walker forcing terms capped at 1e-2 (ksp_rtol 1e-8 for the
+        # linearised step and the check's correction).  Safe since SNES stops
+        # by the check's criterion: at 35 349 DOFs (benchmarks/bench_3d.py) 426
+        # CG iterations against 1 440 to 1e-8, 19 Newton iterations for 20,
+        # the field the same to 1.3e-12, no state refused.  Before, SNES's
+        # relative test (1e-10 of a step's first residual, which the Dirichlet
+        # data dominate) stopped at free residuals 2.7e-8–1.3e-7 of the reaction
+        # at 318 k DOFs and the check refused five steps in a row.
         opts.update({"ksp_type": "cg", "ksp_rtol": 1e-8, "ksp_max_it": 1000, "pc_type": "gamg",
                      "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
                      "mg_levels_pc_type": "jacobi", "mg_levels_esteig_ksp_type": "cg"})
+        # Only with full Newton steps: a trust region's inexact steps stalled
+        # (DIVERGED_TR_DELTA on the committed octant of tests/test_solver_options.py),
+        # and the energy backtracking's (bt) did under mpirun -n 2 (DIVERGED_MAX_IT).
+        if snes_type == "newtonls" and given.get("snes_linesearch_type", "basic") == "basic":
+            opts.update({"snes_ksp_ew": "true", "snes_ksp_ew_rtol0": 1e-2, "snes_ksp_ew_rtolmax": 1e-2})
     return opts
 
 
@@ -136,7 +170,9 @@ class SolveResult:
     """One solve: ``reason`` is SNES's (e.g. ``"CONVERGED_FNORM_RELATIVE"``),
     or ``"REFUSED_RESIDUAL"`` / ``"REFUSED_UPDATE"`` when SNES reported
     convergence and the check refused it (``message`` says why, with both
-    numbers); ``residual`` and ``update`` are the checked ratios."""
+    numbers); ``residual`` and ``update`` are the checked ratios;
+    ``linear_iterations`` those of SNES's linear solves (all of them, when
+    a refused state was iterated on)."""
 
     converged: bool
     iterations: int
@@ -145,6 +181,7 @@ class SolveResult:
     residual: float = math.nan
     update: float = math.nan
     message: str = ""
+    linear_iterations: int = 0
 
 
 def _reason_name(reason: int) -> str:
@@ -164,6 +201,9 @@ class NewtonSolver:
         self.A = dolfinx.fem.petsc.create_matrix(self.J)
         self.x = self.b.duplicate()
         self._r, self._dx = self.b.duplicate(), self.b.duplicate()  # for the check
+        self._R, self._R_at = self.b.duplicate(), self.b.duplicate()  # R(x) without Dirichlet conditions, its x
+        self._R_fresh = False
+        self._check_failure = ""  # why the check's linear solve failed, if it did
         owned = self.b.getLocalSize()  # local DOF numbers: the owned ones first, then the ghosts
         self._free = np.ones(owned, dtype=bool)  # owned DOFs without a Dirichlet condition
         for bc in bcs:
@@ -178,7 +218,7 @@ class NewtonSolver:
         self.prefix = f"{prefix}{next(_counter)}_"
         db = PETSc.Options()
         user = petsc_options.given(prefix)
-        defaults = default_options(gdim, linear)
+        defaults = default_options(gdim, linear, {**(options or {}), **user})
         self._options = {**defaults, **(options or {}), **user}
         for k, v in self._options.items():
             db[self.prefix + k] = v
@@ -210,6 +250,9 @@ class NewtonSolver:
         self._lift = energy is not None and (kind == "newtontr" or (kind == "newtonls" and search != "basic"))
         if energy is not None:
             self.snes.setObjective(self._objective)
+        self._own_test = kind != "ksponly" and not any(k in {**(options or {}), **user} for k in SNES_TOLERANCES)
+        if self._own_test:
+            self.snes.setConvergenceTest(self._converged)
 
     def _residual(self, snes, x, b):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
@@ -218,9 +261,73 @@ class NewtonSolver:
         with b.localForm() as bl:
             bl.set(0.0)
         dolfinx.fem.petsc.assemble_vector(b, self.R)
+        with b.localForm() as bl, self._R.localForm() as Rl:  # for the convergence test, before the lifting
+            bl.copy(Rl)
+        x.copy(self._R_at)
+        self._R_fresh = True
         dolfinx.fem.petsc.apply_lifting(b, [self.J], bcs=[self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         compat.set_bc(b, self.bcs, x, -1.0)
+
+    def _converged(self, snes, it, norms):
+        """SNES's convergence test: the check's criterion (module docstring)
+        at SNES's iterate x_k after k ≥ 1 Newton steps y_1 … y_k.  The free
+        residual relative to the reaction is the check's own number; the
+        update test takes the larger of the Dirichlet data's miss ‖x − g‖∞
+        on the constrained DOFs and the next correction predicted from the
+        last two at Newton's quadratic rate, ‖y_k‖∞ θ² with θ = min(1,
+        ‖y_k‖∞ / ‖y_{k−1}‖∞) (‖y_1‖∞ itself after one), both relative to
+        max(‖x‖∞, ‖g‖∞).  (Deuflhard's linear-rate estimate ‖y_k‖∞ θ cost
+        the 35 349-DOF octant of benchmarks/bench_3d.py 2 Newton iterations
+        more than SNES's old tests, 22 for 20, where the check's correction
+        was already 7.6e-10.)  Divergence as in
+        SNES's own test: a residual norm not finite or above
+        ``snes_divergence_tolerance`` times the first."""
+        fnorm = norms[2]
+        if it == 0:
+            self._first_norm, self._last_update = fnorm, None
+        if not math.isfinite(fnorm):
+            return PETSc.SNES.ConvergedReason.DIVERGED_FNORM_NAN
+        dtol = float(self._options["snes_divergence_tolerance"])
+        if it > 0 and dtol > 0 and fnorm > dtol * self._first_norm:
+            return PETSc.SNES.ConvergedReason.DIVERGED_DTOL
+        if it == 0:  # no correction yet to test
+            return PETSc.SNES.ConvergedReason.ITERATING
+        x = snes.getSolution()
+        if not (self._R_fresh and self._R_at.equal(x)):  # a line search's last residual was at another state
+            self._residual(snes, x, self._r)
+        self._R_fresh = False  # its ghosts are added below, once
+        residual = self._free_to_reaction(self._R)
+        y = snes.getSolutionUpdate().norm(PETSc.NormType.NORM_INFINITY)
+        previous, self._last_update = self._last_update, y
+        predicted = y * min(1.0, _ratio(y, previous)) ** 2 if previous is not None else y
+        held = ~self._free
+        xa, fa = x.array_r, snes.getFunction()[0].array_r  # the function is x − g on the constrained DOFs
+        local = [np.max(np.abs(xa), initial=0.0), np.max(np.abs(xa[held] - fa[held]), initial=0.0),
+                 np.max(np.abs(fa[held]), initial=0.0)]
+        largest = np.empty(3)
+        self.u.function_space.mesh.comm.Allreduce(np.array(local), largest, op=MPI.MAX)
+        xmax, gmax, miss = largest
+        update = _ratio(max(miss, predicted), max(xmax, gmax))
+        if residual <= self.residual_tolerance and update <= self.update_tolerance:
+            return PETSc.SNES.ConvergedReason.CONVERGED_FNORM_RELATIVE
+        return PETSc.SNES.ConvergedReason.ITERATING
+
+    def _reason(self, code) -> str:
+        """The name of SNES's reason ``code``."""
+        if self._own_test and code == PETSc.SNES.ConvergedReason.CONVERGED_FNORM_RELATIVE:
+            return CONVERGED_RELATIVE_TO_REACTION
+        return _reason_name(code)
+
+    def _free_to_reaction(self, r) -> float:
+        """‖R_free‖₂ / ‖R_D‖₂ of ``r``, the residual assembled without
+        Dirichlet conditions (each rank's contributions: their ghosts are
+        added here)."""
+        r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        values = r.array_r
+        free, held = self.u.function_space.mesh.comm.allreduce(
+            np.array([values[self._free] @ values[self._free], values[~self._free] @ values[~self._free]]))
+        return _ratio(math.sqrt(free), math.sqrt(held))
 
     def _objective(self, snes, x):
         """The total energy Π at ``x`` (SNES's objective for line searches)."""
@@ -240,18 +347,27 @@ class NewtonSolver:
         """Newton from the current ``u``, then the check of the module
         docstring; a failed or refused solve leaves ``u`` as it was.
 
-        SNES's relative tolerance is relative to the first residual of the
-        step, which after a large increment can be 10³ times the reaction:
-        SNES may then stop one iteration short of the check.  A state SNES
-        calls converged and the check refuses is therefore iterated on (SNES
-        again from there, within ``snes_max_it`` iterations in all) while
-        that takes at least one more iteration, rather than thrown away."""
+        SNES stops by the check's criterion, but its update test is a
+        prediction (the check solves for the correction), and under SNES's
+        own tests its relative tolerance is relative to the first residual
+        of the step, which after a large increment can be 10³ times the
+        reaction: SNES may then stop one iteration short of the check.  A
+        state SNES calls converged and the check refuses is therefore
+        iterated on (SNES again from there, within ``snes_max_it``
+        iterations in all) while that takes at least one more iteration,
+        rather than thrown away.  A linear solve that fails is a failed
+        solve (``DIVERGED_LINEAR_SOLVE``, the message naming the KSP's
+        reason)."""
         self._norms = []
         start = self.u.x.array.copy()
         self.u.x.petsc_vec.copy(self.x)
-        iterations = lifted = self._meet_dirichlet_data()
+        try:
+            iterations = lifted = self._meet_dirichlet_data()
+        except LinearSolveError as exc:
+            self.u.x.array[:] = start
+            return SolveResult(False, 1, "DIVERGED_LINEAR_SOLVE", list(self._norms), message=str(exc))
         max_it = int(self._options["snes_max_it"])
-        resumed = False
+        resumed, linear = False, 0
         while True:
             first = len(self._norms)
             self.snes.solve(None, self.x)
@@ -259,12 +375,15 @@ class NewtonSolver:
                 del self._norms[first]
             done = self.snes.getIterationNumber()
             code = self.snes.getConvergedReason()
-            result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations + done, _reason_name(code),
-                                 list(self._norms))
+            linear += self.snes.getLinearSolveIterations()
+            result = SolveResult(code > 0 and all(np.isfinite(self._norms)), iterations + done, self._reason(code),
+                                 list(self._norms), linear_iterations=linear)
             if result.converged:
                 self.x.copy(self.u.x.petsc_vec)
                 self.u.x.scatter_forward()
                 self._check(result, done + lifted)  # the Jacobian last assembled is at x if that is > 0
+            elif code == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE:
+                result.message = self._linear_failure(f"Newton iteration {iterations + done + 1}")
             iterations, lifted, resumed = result.iterations, 0, True
             if (result.converged or not result.reason.startswith("REFUSED") or done == 0
                     or iterations >= max_it or self.kind == "ksponly"):
@@ -290,20 +409,25 @@ class NewtonSolver:
         compat.set_bc(d, self.bcs, self.x, 1.0)  # g − x at the constrained DOFs
         if d.norm(PETSc.NormType.NORM_INFINITY) == 0:
             return 0
-        first = self._newton_step()
+        first = self._newton_step("the step onto the Dirichlet data")
         self._residual(self.snes, self.x, self.b)  # SNES's relative test: relative to the first residual still
         self.snes.setTolerances(rtol=float(self._options["snes_rtol"]) * _ratio(first, self.b.norm()))
         return 1
 
-    def _newton_step(self) -> float:
-        """One full Newton step on ``x`` (a fresh Jacobian), landing exactly on
-        the Dirichlet data; returns the residual norm before it."""
+    def _newton_step(self, what) -> float:
+        """One full Newton step on ``x`` (a fresh Jacobian, its linear solve
+        to ``ksp_rtol``), landing exactly on the Dirichlet data; returns the
+        residual norm before it.  Raises
+        :class:`LinearSolveError` (naming ``what``) if the linear solve
+        stops without converging, leaving ``x`` as it was."""
         self._residual(self.snes, self.x, self.b)
         self._norms.append(self.b.norm())
         self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
         ksp.setOperators(self.A)
-        ksp.solve(self.b, self._dx)
+        self._solve_tightly(self.b, self._dx)
+        if ksp.getConvergedReason() < 0:
+            raise LinearSolveError(self._linear_failure(what))
         self.x.axpy(-1.0, self._dx)
         compat.set_bc(self.x, self.bcs, None, 1.0)  # exactly g, whatever the linear solver's tolerance
         return self._norms[-1]
@@ -311,16 +435,38 @@ class NewtonSolver:
     def linearised(self) -> np.ndarray:
         """The state one Newton step from ``u`` at the current load (from a
         stress-free ``u``: the small-strain solution), with its ghosts;
-        ``u`` is left as it was."""
+        ``u`` is left as it was.  Raises :class:`LinearSolveError` if the
+        linear solve stops without converging."""
         self._norms = []
         start = self.u.x.array.copy()
         self.u.x.petsc_vec.copy(self.x)
-        self._newton_step()
-        self.x.copy(self.u.x.petsc_vec)
-        self.u.x.scatter_forward()
-        step = self.u.x.array.copy()
-        self.u.x.array[:] = start
+        try:
+            self._newton_step("the linearised step")
+            self.x.copy(self.u.x.petsc_vec)
+            self.u.x.scatter_forward()
+            step = self.u.x.array.copy()
+        finally:
+            self.u.x.array[:] = start  # the residual callback wrote x into u
         return step
+
+    def _solve_tightly(self, b, x):
+        """The KSP's solve of ``b`` into ``x`` to the linear solver's own
+        tolerance (``ksp_rtol``), not to SNES's last Eisenstat–Walker forcing
+        term, which stays on for SNES's next solve."""
+        ksp = self.snes.getKSP()
+        ew = self.snes.getUseEW()
+        if ew:
+            self.snes.setUseEW(False)
+            ksp.setTolerances(rtol=float(self._options.get("ksp_rtol", 1e-8)))
+        ksp.solve(b, x)
+        self.snes.setUseEW(ew)
+
+    def _linear_failure(self, what) -> str:
+        """Why the KSP's last solve failed, in ``what``."""
+        ksp = self.snes.getKSP()
+        reason = ksp.getConvergedReason()
+        return (f"the linear solver ({ksp.getType()}, preconditioner {ksp.getPC().getType()}) stopped with "
+                f"{_KSP_REASONS.get(reason, str(reason))} after {ksp.getIterationNumber()} iterations in {what}")
 
     def check(self, iterations) -> tuple[float, float]:
         """(‖R_free‖₂ / ‖R_D‖₂, ‖δ‖∞ / max(‖u‖∞, ‖g‖∞)) at the current ``u``.
@@ -335,17 +481,14 @@ class NewtonSolver:
         all of u, and no error).  At the constrained DOFs δ = g − u, so a state that
         misses the Dirichlet data g fails.  Norms over the owned DOFs of all
         ranks; a ratio with a zero denominator is 0 if its numerator is 0,
-        else inf, as is the correction if its linear solve fails.
+        else inf, as is the correction if its linear solve fails (the
+        refusal's message then names the KSP's reason).
         """
         r, dx = self._r, self._dx
         with r.localForm() as local:
             local.set(0.0)
         dolfinx.fem.petsc.assemble_vector(r, self.R)
-        r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        comm = self.u.function_space.mesh.comm
-        values = r.array_r
-        free, held = comm.allreduce(np.array([values[self._free] @ values[self._free],
-                                              values[~self._free] @ values[~self._free]]))
+        residual = self._free_to_reaction(r)
         dx.set(0.0)
         compat.set_bc(dx, self.bcs, None, 1.0)
         scale = max(dx.norm(PETSc.NormType.NORM_INFINITY), self.x.norm(PETSc.NormType.NORM_INFINITY))
@@ -353,14 +496,11 @@ class NewtonSolver:
         if iterations == 0:
             self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
-        ew = self.snes.getUseEW()
-        if ew:  # the correction to the linear solver's own tolerance, not to the last forcing term
-            self.snes.setUseEW(False)
-            ksp.setTolerances(rtol=float(self._options.get("ksp_rtol", 1e-8)))
-        ksp.solve(r, dx)
-        self.snes.setUseEW(ew)
-        correction = dx.norm(PETSc.NormType.NORM_INFINITY) if ksp.getConvergedReason() > 0 else math.inf
-        return _ratio(math.sqrt(free), math.sqrt(held)), _ratio(correction, scale)
+        self._solve_tightly(r, dx)
+        failed = ksp.getConvergedReason() < 0
+        self._check_failure = self._linear_failure("the check's correction") if failed else ""
+        correction = math.inf if failed else dx.norm(PETSc.NormType.NORM_INFINITY)
+        return residual, _ratio(correction, scale)
 
     def _check(self, result, iterations):
         result.residual, result.update = self.check(iterations)
@@ -371,14 +511,15 @@ class NewtonSolver:
             result.converged = False
             result.reason = f"REFUSED_{failed[0].upper()}"
             checks = " and ".join(failed) + (" checks" if len(failed) > 1 else " check")
-            result.message = (f"SNES reported {_reason_name(self.snes.getConvergedReason())}, but the {checks} "
+            result.message = (f"SNES reported {self._reason(self.snes.getConvergedReason())}, but the {checks} "
                               f"failed: free-DOF residual {result.residual:.3g} of the reaction (tolerance "
                               f"{self.residual_tolerance:g}), next Newton correction {result.update:.3g} of the "
-                              f"displacement (tolerance {self.update_tolerance:g})")
+                              f"displacement (tolerance {self.update_tolerance:g})"
+                              + (f"; {self._check_failure}" if self._check_failure else ""))
 
     def destroy(self):
         self._cleanup()
-        for obj in (self.snes, self.A, self.b, self.x, self._r, self._dx):
+        for obj in (self.snes, self.A, self.b, self.x, self._r, self._dx, self._R, self._R_at):
             obj.destroy()
 
 
@@ -424,8 +565,17 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     increment); if that changes λ1 anywhere by more than Δ, the increment
     is shortened in proportion (not below ``min_increment``) before it is
     attempted, and the step starts from the linearised state scaled to it
-    (one Newton iteration of the step).  After every converged step the
-    increment then grows by ``growth`` whatever the iterations.  With Δ the
+    (one Newton iteration of the step).  The linearised state is linear in
+    the increment (the load enters linearly), so it is computed once: a
+    retry of the first step starts from it scaled to the shorter increment.
+    A linearised step whose linear solve fails is a failed attempt (reason
+    ``DIVERGED_LINEAR_SOLVE``, the message naming the KSP's reason), cut
+    back like any other, and the retries start from the last converged
+    state.  After every converged step the
+    increment then grows by ``growth`` whatever the iterations, and a step
+    that would leave less than half of itself to the full load is
+    stretched to it (a last step costs about as many iterations, however
+    short).  With Δ the
     distance of the fibres' switch-on from λ = 1, the first step stays below
     it (where the linearised state overshoots into the stiff fibre law,
     Newton needs 17 iterations on the α = 2/3 spheroid; below it, 3) and
@@ -441,6 +591,7 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
     previous, t_previous = None, None  # the converged state before ``saved``
     t, dt, steps = 0.0, min(initial_increment, 1.0), []
     controlled = stretch is not None and max_stretch_change is not None
+    linear = None  # the first step's linearised change per unit load; False if its linear solve failed
     if controlled:
         at_start = stretch()
 
@@ -453,24 +604,28 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
 
     while t < 1.0 - 1e-12:
         dt = min(dt, 1.0 - t)
-        extra = 0
+        extra, direction, res = 0, None, None
+        tic = time.perf_counter()
         if previous is not None:  # secant predictor from the last two converged states
             direction = (saved - previous) / (t - t_previous)
-        elif controlled:  # the first step: the linearised state, shortened to the bound
+        elif controlled and linear is None:  # the first step: the linearised state, once
             set_load(t + dt)
-            direction = (solver.linearised() - saved) / dt
             extra = 1
+            try:
+                linear = (solver.linearised() - saved) / dt
+            except LinearSolveError as exc:
+                linear, res = False, SolveResult(False, extra, "DIVERGED_LINEAR_SOLVE", message=str(exc))
+        if previous is None and controlled and linear is not False:  # shortened to the bound
+            direction = linear
             predicted = change(saved + dt * direction)
             if predicted > max_stretch_change:  # never below the smallest increment
                 dt = max(dt * max_stretch_change / predicted, min(min_increment, dt))
-        else:
-            direction = None
-        if direction is not None:
-            u.x.array[:] = saved + dt * direction
-        set_load(t + dt)
-        tic = time.perf_counter()
-        res = solver.solve()
-        res.iterations += extra
+        if res is None:
+            if direction is not None:
+                u.x.array[:] = saved + dt * direction
+            set_load(t + dt)
+            res = solver.solve()
+            res.iterations += extra
         if not res.converged and relax is not None and dt / 2 < min_increment:
             u.x.array[:] = saved
             res = relax(solver)
@@ -484,6 +639,8 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
             saved[:] = u.x.array
             if controlled or res.iterations <= easy_iterations:
                 dt = min(dt * growth, max_increment)
+            if controlled and 1.0 - t - dt < dt / 2:  # no sliver of a last step
+                dt = min(1.0 - t, max_increment)
         else:
             u.x.array[:] = saved
             dt /= 2
