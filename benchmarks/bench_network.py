@@ -10,6 +10,7 @@ steps needed viscous stabilisation.
 from __future__ import annotations
 
 import argparse
+import logging
 import time
 
 from fibrousx.network import experiment, graph, loading
@@ -25,6 +26,7 @@ def main():
                    help="elements per mesh size (default 18: > 20 000 elements)")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(message)s")  # each load step (fibrousx.network.experiment)
     conc = Concentration(rho_c=3.0)
     tic = time.perf_counter()
     net = graph.random_network(args.window, FIBRE_LENGTH, concentration=conc, seed=args.seed)
@@ -35,8 +37,7 @@ def main():
           f"{net.info['segments']} segments, built in {t_net:.2f} s", flush=True)
     test = loading.SimpleShear(strain=0.5, thickness=conc.thickness)
     model, res = experiment.load_test(net, BeamSection(E=FIBRE["E"], r=conc.r, nu=FIBRE["nu"]), test,
-                                      element_size=conc.mesh_size / args.per_mesh_size,
-                                      log=lambda msg: print(msg, flush=True))
+                                      element_size=conc.mesh_size / args.per_mesh_size)
     print(f"mesh: {res['elements']} beam elements, {res['dofs']} DOFs")
     print(f"shear to 50 %: {res['seconds']:.1f} s, {res['steps']} steps, {res['cutbacks']} cut back, "
           f"{res['newton_iterations']} Newton iterations, {res['stabilised_steps']} stabilised steps "

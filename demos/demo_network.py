@@ -52,7 +52,7 @@ print(graph.statistics(net))
 # +
 fibre = BeamSection(E=300.0, r=gel.r)  # kPa, µm
 test = loading.TESTS["shear"](strain=0.5, thickness=gel.thickness)
-model, res = experiment.load_test(net, fibre, test, element_size=gel.mesh_size / 3, log=None)
+model, res = experiment.load_test(net, fibre, test, element_size=gel.mesh_size / 3, quiet=True)
 strain, stress = res["strain"], res["stress"]
 print(f"{res['elements']} beam elements, {res['newton_iterations']} Newton iterations, {res['seconds']:.1f} s")
 # -

@@ -373,7 +373,7 @@ def _network_test(net, section, test, args, work):
 
     mode = test.mode
     model, res = experiment.load_test(net, section, test, element_size=args.element_size,
-                                      log=None if args.quiet else print)
+                                      quiet=args.quiet)
     write_csv(work / f"{mode}.csv", res["strain"], res["stress"], {"stretching_fraction": res["stretching_fraction"]})
     experiment.write_fields(model, work, mode)
     write_json(work / f"{mode}.json", {"network": str(args.network), "network_info": net.info,

@@ -98,7 +98,7 @@ def test_a_small_seed_set_brackets_a_larger_one():
     tests = []
     for seed in (1, 2, 3, 4):
         net, section, conc = networks.build(3.0, 120.0, seed)
-        tests.append(networks.Test.of(networks.run_test(net, section, conc, "shear", 3, None)[1]))
+        tests.append(networks.Test.of(networks.run_test(net, section, conc, "shear", 3, quiet=True)[1]))
     for name, (mean, half_width) in LARGER_SET.items():
         s = Statistic.of([_measure(t, name) for t in tests])
         print(f"{name}: {s.mean:.3g} ± {s.error:.3g} (n = {s.n}); larger set {mean:.3g} ± {half_width:.2g}")

@@ -246,7 +246,7 @@ def sheared():
     c = Concentration(rho_c=3.0)
     net = graph.random_network(150.0, 150.0, concentration=c, seed=1)
     test = loading.SimpleShear(strain=0.5, thickness=c.thickness)
-    return experiment.load_test(net, BeamSection(E=300.0, r=c.r), test, element_size=c.mesh_size / 3, log=None)
+    return experiment.load_test(net, BeamSection(E=300.0, r=c.r), test, element_size=c.mesh_size / 3, quiet=True)
 
 
 def test_shear_aligns_fibres_with_the_tensile_direction(sheared):

@@ -3,12 +3,15 @@ orientation statistics before and after (App. A, Fig. 1a, b, d)."""
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
 
 from fibrousx.network import measures
 from fibrousx.network.model import BeamModel
+
+log = logging.getLogger(__name__)
 
 
 def state(model, threshold=0.01) -> dict:
@@ -36,9 +39,11 @@ def state(model, threshold=0.01) -> dict:
     return out
 
 
-def load_test(network, section, test, *, element_size=None, min_elements=2, log=print, **stepping):
+def load_test(network, section, test, *, element_size=None, min_elements=2, quiet=False, **stepping):
     """Run ``test`` (:mod:`fibrousx.network.loading`) on ``network``; returns
-    (model, results) with the curve at every converged step."""
+    (model, results) with the curve at every converged step.  Each step is
+    logged (``fibrousx.network.experiment``, INFO; DEBUG if ``quiet``)."""
+    level = logging.DEBUG if quiet else logging.INFO
     tic = time.perf_counter()
     model = BeamModel(network, section, element_size=element_size, min_elements=min_elements)
     set_load, stress = test.apply(model)
@@ -51,9 +56,8 @@ def load_test(network, section, test, *, element_size=None, min_elements=2, log=
             curve["stress"].append(stress())
             parts = model.energy_parts()
             curve["stretching_fraction"].append(parts["stretching"] / sum(parts.values()))
-        if log:
-            log(f"  {test.mode} {step.load * test.strain:7.4f}  {'ok ' if step.converged else 'cut'}"
-                f"  {step.iterations:2d} its  {step.seconds:6.2f} s")
+        log.log(level, "  %s %7.4f  %s  %2d its  %6.2f s", test.mode, step.load * test.strain,
+                "ok " if step.converged else "cut", step.iterations, step.seconds)
 
     # a network takes ~10 Newton iterations per easy step (more than a continuum)
     stepping = {"initial_increment": 0.02, "max_increment": 0.04, "min_increment": 2e-3, "easy_iterations": 10,

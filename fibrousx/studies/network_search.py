@@ -127,7 +127,7 @@ def point(rho_c, fibre_length, layer, size, modes=("uniaxial", "shear")) -> dict
     for seed in size["seeds"]:
         net = graph.random_network(size["window"], fibre_length, concentration=conc, seed=seed)
         for m in modes:
-            runs[m].append(networks.run_test(net, section, conc, m, size["per_mesh_size"], log=None)[1])
+            runs[m].append(networks.run_test(net, section, conc, m, size["per_mesh_size"], quiet=True)[1])
     out = {m: _mean(r) for m, r in runs.items()}
     if "shear" in runs:
         frac = [np.interp(0.01, r["strain"][1:], r["stretching_fraction"][1:]) for r in runs["shear"]]

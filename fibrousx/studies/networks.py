@@ -60,10 +60,10 @@ def build(rho_c, window, seed):
     return net, BeamSection(E=FIBRE["E"], r=conc.r, nu=FIBRE["nu"]), conc
 
 
-def run_test(net, section, conc, mode, per_mesh_size, log):
+def run_test(net, section, conc, mode, per_mesh_size, quiet=False):
     """One load test to :data:`MAX_STRAIN` with ``per_mesh_size`` elements per mesh size."""
     test = loading.TESTS[mode](strain=MAX_STRAIN, thickness=conc.thickness)
-    return experiment.load_test(net, section, test, element_size=conc.mesh_size / per_mesh_size, log=log)
+    return experiment.load_test(net, section, test, element_size=conc.mesh_size / per_mesh_size, quiet=quiet)
 
 
 def _finite(x) -> float | None:
@@ -166,7 +166,7 @@ def over_seeds(tests: Tests, measure) -> ensemble.Windows:
     return ensemble.Windows.of({w: [measure(t) for t in by_seed.values()] for w, by_seed in tests.items()})
 
 
-def load_tests(sizes: Sizes, log, first=None) -> dict[tuple[float, str], Tests]:
+def load_tests(sizes: Sizes, first=None) -> dict[tuple[float, str], Tests]:
     """{(ρ_c, mode): {window: {seed: Test}}}: simple shear at every
     concentration and uniaxial tension at 3 mg/ml, each seed of each window.
     ``first`` is the shear test of 3 mg/ml at the largest window and the
@@ -180,8 +180,7 @@ def load_tests(sizes: Sizes, log, first=None) -> dict[tuple[float, str], Tests]:
                     out[rho_c, mode][window][seed] = first
                     continue
                 net, section, conc = build(rho_c, window, seed)
-                out[rho_c, mode][window][seed] = Test.of(run_test(net, section, conc, mode, sizes.per_mesh_size,
-                                                                  log)[1])
+                out[rho_c, mode][window][seed] = Test.of(run_test(net, section, conc, mode, sizes.per_mesh_size)[1])
     return out
 
 
@@ -205,13 +204,13 @@ class Shear:
     order_parameter: ensemble.Windows
 
 
-def fig1ab(out, sizes: Sizes, log) -> dict:
+def fig1ab(out, sizes: Sizes) -> dict:
     """The shown network (the largest window's first seed) sheared: the
     fields of :class:`Shear` that draw it; :func:`orientations` adds the
     seeds' statistics."""
     net, section, conc = build(3.0, sizes.window, sizes.seeds[0])
     io.save(net, out / "network_3mgml.json")
-    model, res = run_test(net, section, conc, "shear", sizes.per_mesh_size, log)
+    model, res = run_test(net, section, conc, "shear", sizes.per_mesh_size)
     F = np.array([[1.0, MAX_STRAIN], [0.0, 1.0]])  # the imposed simple shear
     return {"network": {k: float(v) for k, v in net.info.items() if isinstance(v, int | float)},
             "test": Test.of(res), "imposed_principal_stretch_angle_deg": measures.principal_direction(F),
@@ -372,8 +371,8 @@ def _compute(out, quick):
     sizes = Sizes.of(SIZES[mode], f"sizes.{mode}")
     fibre = {**FIBRE, "r": 0.25, "length": FIBRE_LENGTH}
     try:
-        drawing = fig1ab(out, sizes, log.info)
-        tests = load_tests(sizes, log.info, first=drawing["test"])
+        drawing = fig1ab(out, sizes)
+        tests = load_tests(sizes, first=drawing["test"])
         ab = orientations(drawing, tests[3.0, "shear"])
         fit = fig1d(sizes, tests[3.0, "uniaxial"], tests[3.0, "shear"])
         gels = concentration_study(sizes, tests)
