@@ -139,8 +139,14 @@ class BeadModel:
         geometry = case.geometry
         self.case, self.material_names, self.rotation = case, tuple(material), rotation
         self._given = given
+        # SNES's own tight tests (snes_rtol 1e-10) and exact linear solves, not the 3D default's inexact
+        # Newton stopped at the convergence check's 1e-8: the forward states the optimiser sees are then
+        # the same on any number of ranks to round-off (with the default, 2 ranks drifted from 1 by 2 % of
+        # the fitted surface field over a field inversion's 200 L-BFGS iterations)
+        tight = {"snes_ksp_ew": "false", "snes_rtol": 1e-10}
         self.problem = problem = CellProblem(geometry, case.material, case.contraction, degree=case.degree,
-                                             boundaries=case.boundaries, comm=comm, petsc_options=case.petsc_options)
+                                             boundaries=case.boundaries, comm=comm,
+                                             petsc_options={**tight, **case.petsc_options})
         self.R = problem.units.length
         self.x = np.asarray(x, dtype=float)
         self.map = SymmetryMap(self.x / self.R, geometry.axisymmetric, mirror_planes(geometry))
