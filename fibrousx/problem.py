@@ -50,6 +50,30 @@ from fibrousx.surface_loads import surface_cells
 STEP_CONTROL = {"growth": 8.0, "max_increment": 1.0}
 
 
+def interpolate_on_cells(g, values, cells):
+    """``g.interpolate(values, cells0=cells)`` with every rank agreeing: a
+    DOF of ``cells`` (this rank's cells on the cell surface) may be owned by
+    a rank that holds none of them (DOFs are owned by one of the ranks that
+    share them, without ghost cells), which then kept 0 while the ranks
+    that hold the cells had the value; the owners take the mean of the
+    values written (all equal), then the ghosts are updated."""
+    import dolfinx.la
+
+    g.interpolate(values, cells0=cells)
+    V = g.function_space
+    bs = V.dofmap.index_map_bs
+    written = dolfinx.fem.Function(V)
+    blocks = np.unique(V.dofmap.list[cells].ravel())
+    written.x.array.reshape(-1, bs)[blocks] = 1.0
+    g.x.array[written.x.array == 0] = 0.0
+    for f in (g, written):
+        f.x.scatter_reverse(dolfinx.la.InsertMode.add)
+    n = V.dofmap.index_map.size_local * bs
+    held = written.x.array[:n] > 0
+    g.x.array[:n][held] /= written.x.array[:n][held]
+    g.x.scatter_forward()
+
+
 @dataclass(frozen=True)
 class Units:
     """A problem's units in the user's: ``length`` (R) and ``stress`` (the
@@ -112,14 +136,14 @@ class CellProblem:
         cells = surface_cells(self.mesh)
         if components is None:
             g = dolfinx.fem.Function(self.V)
-            g.interpolate(values, cells0=cells)
+            interpolate_on_cells(g, values, cells)
             self._loaded.append((g, g.x.array.copy()))
             return [dolfinx.fem.dirichletbc(g, dolfinx.fem.locate_dofs_topological(self.V, fdim, facets))]
         bcs = []
         for i in components:
             Vi, _ = self.V.sub(i).collapse()
             g = dolfinx.fem.Function(Vi)
-            g.interpolate(lambda x, i=i: values(x)[i], cells0=cells)
+            interpolate_on_cells(g, lambda x, i=i: values(x)[i], cells)
             self._loaded.append((g, g.x.array.copy()))
             dofs = dolfinx.fem.locate_dofs_topological((self.V.sub(i), Vi), fdim, facets)
             bcs.append(dolfinx.fem.dirichletbc(g, dofs, self.V.sub(i)))
