@@ -296,17 +296,39 @@ def converted(msh: Path) -> Path:
     return CACHE / f"{stem}-x{converter_hash()}.xdmf"
 
 
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def hdf5_whole(h5: Path) -> bool:
+    """Whether ``h5`` starts with HDF5's signature and is at least as long as
+    the end-of-file address its superblock records (versions 0–3 of the HDF5
+    file format specification, §II.A): a file cut short after it was
+    written (a full disk, a copy interrupted) is shorter than that."""
+    with h5.open("rb") as f:
+        head = f.read(64)
+    if head[:8] != HDF5_SIGNATURE or len(head) < 16:
+        return False
+    version = head[8]
+    if version in (0, 1):
+        offsets, start = head[13], 24 + 4 * version
+    elif version in (2, 3):
+        offsets, start = head[9], 12
+    else:
+        return True  # a later format: the signature is all we can check
+    base, _, eof = (int.from_bytes(head[start + k * offsets:start + (k + 1) * offsets], "little") for k in range(3))
+    return h5.stat().st_size >= base + eof
+
+
 def readable(xdmf: Path) -> bool:
     """Whether ``xdmf`` and its HDF5 file are whole: the XML parses, holds the
-    mesh grid, and the data file starts with HDF5's signature (a file cut
-    short by a killed conversion, or damaged since, is converted again
-    rather than read collectively, where one rank's error would hang the
-    others)."""
-    h5 = xdmf.with_suffix(".h5")
+    mesh grid, and the data file passes :func:`hdf5_whole`.  A conversion
+    writes to a temporary name and renames it, so a killed one leaves
+    nothing under the final name; this catches files damaged since (cut
+    short, overwritten), which are converted again rather than read
+    collectively, where one rank's error would hang the others."""
     try:
         whole = ET.parse(xdmf).getroot().find("Domain/Grid[@Name='mesh']") is not None
-        with h5.open("rb") as f:
-            return whole and f.read(8) == b"\x89HDF\r\n\x1a\n"
+        return whole and hdf5_whole(xdmf.with_suffix(".h5"))
     except (OSError, ET.ParseError):
         return False
 

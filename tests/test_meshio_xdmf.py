@@ -90,8 +90,9 @@ def test_conversion_is_reused(mesh_cache):
 
 
 def test_a_damaged_conversion_is_made_again(mesh_cache):
-    """An HDF5 file cut short (a conversion killed half-way, a full disk) is
-    converted again, not read collectively; a conversion by another version
+    """An HDF5 file cut short after it was written (a full disk, an
+    interrupted copy: shorter than its superblock's end-of-file address) or
+    overwritten is converted again, not read collectively; a conversion by another version
     of the converter is not reused (its name carries the converter's hash)."""
     from fibrousx import meshing
 
@@ -101,6 +102,9 @@ def test_a_damaged_conversion_is_made_again(mesh_cache):
     assert xdmf.name.endswith(f"-x{meshing.converter_hash()}.xdmf")
     h5 = xdmf.with_suffix(".h5")
     size = h5.stat().st_size
+    whole = h5.read_bytes()
+    h5.write_bytes(whole[: size // 2])  # the signature kept, the data cut short
+    assert not meshing.readable(xdmf)
     h5.write_bytes(b"\0" * 100)
     assert not meshing.readable(xdmf)
     again = meshing.mesh(geo, MPI.COMM_SELF)
