@@ -160,10 +160,46 @@ def cmd_run(args):
     log.info("wrote %s", out)
 
 
+def _run_to_sample(folder) -> dict | None:
+    """The results.json of the run folder ``folder`` (None if an older
+    version wrote none); a missing folder, a run's working folder, or a run
+    that did not converge is refused in one sentence."""
+    from fibrousx.results import read_status
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise UserError(f"{folder}: no such run folder" if not folder.exists() else f"{folder}: is not a folder")
+    if folder.name.startswith(".") and ".running-" in folder.name:
+        raise UserError(f"{folder}: is the working folder of a run that has not ended (or died); sample the run's "
+                        "--out folder once it has ended")
+    results = read_status(folder)
+    if results is not None and results.get("status") != "converged":
+        raise UserError(f"{folder}: holds a run that did not converge (status {results.get('status')!r}: "
+                        f"{results.get('error', 'no error recorded')}), so no solution to sample")
+    return results
+
+
+def _points_scale(path, unit, results) -> float:
+    """The run's length unit per unit of the points (``unit``: their
+    '# units:' line, or None: the run's own unit)."""
+    from fibrousx.inverse.beads import UNITS, factor
+
+    if unit is None or unit == "R":
+        return 1.0
+    run_unit = (results or {}).get("units", {}).get("length")
+    if run_unit not in UNITS or UNITS[run_unit] is None:
+        raise UserError(f"{path}: the points are in {unit}, but the run has no physical length unit (its lengths "
+                        f"are {run_unit or 'not recorded'}); give the points in the run's unit and "
+                        "'# units: R', or no units line")
+    return factor(unit, run_unit)
+
+
 def cmd_sample(args):
     """The displacement of a run's ``solution.npz`` at the points of a CSV
-    (x, y, z in the run's length unit); points outside the mesh (inside the
-    cell, outside the gel) are written as nan and counted."""
+    (x, y, z in the run's length unit, or in the unit of a '# units:' line
+    when the run has a physical one: then the output is in that unit too);
+    points outside the mesh (inside the cell, outside the gel) are written as
+    nan and counted.  A folder of a failed or unfinished run is refused."""
     import csv
     import io
 
@@ -175,16 +211,20 @@ def cmd_sample(args):
     from fibrousx.sampling import Sampler, SymmetryMap
 
     out = validation.output_path("--out", args.out, folder=False)
-    points = read_points(args.points, error=UserError)
+    results = _run_to_sample(args.result)
+    points, unit = read_points(args.points, error=UserError)
+    scale = _points_scale(args.points, unit, results)
     u, axisymmetric, mirrors = solutions.load(Path(args.result) / "solution.npz")
-    reduced = SymmetryMap(points, axisymmetric, mirrors)
+    reduced = SymmetryMap(points * scale, axisymmetric, mirrors)
     sampler = Sampler(u.function_space, reduced.model_points)
-    values = reduced.displacement(sampler.values(u))
+    values = reduced.displacement(sampler.values(u)) / scale
     values[sampler.outside] = np.nan
     from mpi4py import MPI
 
     if MPI.COMM_WORLD.rank == 0:  # whole or not at all, its folder made (an interrupt leaves no half file)
         text = io.StringIO(newline="")
+        if unit is not None:
+            text.write(f"# units: {unit}\n")
         w = csv.writer(text)
         w.writerow(["x", "y", "z", "ux", "uy", "uz"])
         w.writerows([[f"{v:.10g}" for v in row] for row in np.hstack([points, values])])

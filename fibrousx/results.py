@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import functools
+import hashlib
 import io
 import json
 import os
@@ -23,15 +25,31 @@ import numpy as np
 from fibrousx.errors import UserError
 
 
+@functools.cache
+def source_digest() -> str:
+    """The sha256 (16 hex digits) of the package's source: every ``.py``
+    file under ``fibrousx/``, by relative path and content.  It names the
+    code a result came from where no git is at hand (the stack's root, a
+    container); the same checkout gives the same digest."""
+    import fibrousx
+
+    root = Path(fibrousx.__file__).parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
 def provenance() -> dict:
-    """Package, DOLFINx and Python versions, host and time; inside a Debian
-    root of stack/run also its suite and versions key (the hash of its
+    """Package, DOLFINx and Python versions, the source's digest
+    (:func:`source_digest`), host and time; inside a Debian root of
+    stack/run also its suite and versions key (the hash of its
     /etc/fibrousx-stack-versions)."""
     import fibrousx
 
     now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
-    info: dict[str, Any] = {"fibrousx": fibrousx.__version__, "python": platform.python_version(),
-                            "host": platform.node(), "time": now}
+    info: dict[str, Any] = {"fibrousx": fibrousx.__version__, "source_sha256": source_digest(),
+                            "python": platform.python_version(), "host": platform.node(), "time": now}
     try:
         import dolfinx
 

@@ -394,6 +394,26 @@ def write_vtx(problem, out: Path, files: dict):
         x[:] = reference
 
 
+def solver_settings(solver, case) -> dict:
+    """What the run's solver was set to, defaults included: every PETSc
+    option under its prefix (fibrousx's defaults, the case's [solver.petsc],
+    the command line's -fibrousx_… options), and the load stepping's
+    parameters (:func:`fibrousx.solver.continuation`'s defaults, then the
+    case's [solver]; a fibrous law's step control on the largest stretch
+    comes on top: :meth:`fibrousx.problem.CellProblem.solve`)."""
+    import inspect
+
+    from petsc4py import PETSc
+
+    from fibrousx.solver import continuation
+
+    options = {k[len(solver.prefix):]: v for k, v in PETSc.Options().getAll().items() if k.startswith(solver.prefix)}
+    defaults = {name: p.default for name, p in inspect.signature(continuation).parameters.items()
+                if isinstance(p.default, int | float) and not isinstance(p.default, bool)}
+    return {"degree": case.degree, "petsc_options": dict(sorted(options.items())),
+            "stepping": {**defaults, **case.stepping}}
+
+
 def _unused_petsc_options(solver, case, results, comm):
     """The user's options ([solver.petsc], -fibrousx_… on the command line)
     that the solver never read, likely misspelt: in results.json and the log."""
@@ -450,6 +470,7 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
             problem = CellProblem(case.geometry, case.material, case.contraction, degree=case.degree,
                                   boundaries=case.boundaries, comm=comm, petsc_options=case.petsc_options)
             results["petsc_options_from_command_line"] = problem.solver.options_from_command_line
+            results["solver"] = solver_settings(problem.solver, case)
             results["mesh"] = {**problem.mesh.statistics(), "quality": mesh_quality.quality_report(problem.mesh)}
             results["dofs"] = problem.dofs()
             results["load"] = problem.load_report

@@ -15,6 +15,7 @@ coordinate planes are symmetry planes (:func:`fibrousx.sampling.mirror_planes`).
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -91,8 +92,8 @@ def load(path, comm=MPI.COMM_WORLD):
         axisymmetric, mirrors = bool(data["axisymmetric"]), tuple(int(k) for k in data["mirrors"])
     except FileNotFoundError:
         raise UserError(f"{path}: no such file (a converged `fibrousx run` writes it, unless --no-fields)") from None
-    except (OSError, ValueError, KeyError) as exc:
-        raise UserError(f"{path}: not a fibrousx solution file ({exc})") from None
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:  # truncated: BadZipFile, EOFError
+        raise UserError(f"{path}: not a fibrousx solution file, or cut short ({exc})") from None
     gdim = x.shape[1]
     element = basix.ufl.element("Lagrange", cell_type, degree, shape=(gdim,))
     first = comm.rank == 0

@@ -58,7 +58,7 @@ class Beads:
                      self.lines[keep], self.unit, self.source)
 
 
-def _factor(unit: str, to: str) -> float:
+def factor(unit: str, to: str) -> float:
     """One ``unit`` in ``to``, both physical units (the callers refuse R first)."""
     a, b = UNITS[unit], UNITS[to]
     if a is None or b is None:
@@ -132,10 +132,23 @@ def read_table(path, required, optional=(), error=BeadError):
     return comments, {c: values[:, j] for j, c in enumerate(columns)}, np.array(numbers[:len(body)])
 
 
-def read_points(path, error=BeadError) -> np.ndarray:
-    """Points (n, 3) of a CSV with columns x, y, z."""
-    _, cols, _ = read_table(path, ("x", "y", "z"), error=error)
-    return np.column_stack([cols["x"], cols["y"], cols["z"]])
+def read_points(path, error=BeadError) -> tuple[np.ndarray, str | None]:
+    """(points (n, 3) of a CSV with columns x, y, z; their length unit if a
+    '# units:' line states one, else None)."""
+    comments, cols, _ = read_table(path, ("x", "y", "z"), error=error)
+    stated = any(re.match(r"#\s*units\s*[:=]", line.strip(), re.IGNORECASE) for line in comments)
+    return np.column_stack([cols["x"], cols["y"], cols["z"]]), _units(path, comments, None)["x"] if stated else None
+
+
+def _refuse_repeated(path, x, lines):
+    """Two beads at one reference position: a row pasted twice (it would
+    count twice in the misfit) or two displacements for one bead."""
+    _, inverse, counts = np.unique(x, axis=0, return_inverse=True, return_counts=True)
+    repeated = np.flatnonzero(counts[inverse.ravel()] > 1)
+    if len(repeated):
+        shown = ", ".join(map(str, lines[repeated][:10])) + (", …" if len(repeated) > 10 else "")
+        raise BeadError(f"{path}: {len(repeated)} beads share a reference position with another (lines {shown}); "
+                        "give each bead once")
 
 
 def read_beads(path, units=None) -> Beads:
@@ -144,7 +157,8 @@ def read_beads(path, units=None) -> Beads:
     comments, cols, lines = read_table(path, ("x", "y", "z", "ux", "uy", "uz"), ("sigma", "sx", "sy", "sz"))
     unit = _units(path, comments, units)
     x = np.column_stack([cols[k] for k in ("x", "y", "z")])
-    scale = 1.0 if unit["u"] == unit["x"] else _factor(unit["u"], unit["x"])
+    _refuse_repeated(path, x, lines)
+    scale = 1.0 if unit["u"] == unit["x"] else factor(unit["u"], unit["x"])
     u = np.column_stack([cols[k] for k in ("ux", "uy", "uz")]) * scale
     per_axis = [k for k in ("sx", "sy", "sz") if k in cols]
     if "sigma" in cols and per_axis:
@@ -171,7 +185,7 @@ def to_case_unit(beads: Beads, case_unit: str) -> Beads:
                         "unit R and the other physical; state both physically, or both as R")
     if beads.unit == case_unit or case_unit == "R":
         return beads
-    f = _factor(beads.unit, case_unit)
+    f = factor(beads.unit, case_unit)
     return Beads(beads.x * f, beads.u * f, None if beads.sigma is None else beads.sigma * f, beads.lines,
                  case_unit, beads.source)
 

@@ -50,13 +50,24 @@ FILES = (*RUN_FILES, "fit.png", "residuals.png")
 FIELD_MIN_BEADS = 30
 
 
+def case_unit(geometry, flag, path):
+    """The case's length unit for the beads: an ImportedCell's own (``unit``:
+    µm or R; ``--case-units`` must agree with it), else ``--case-units``
+    (``flag``), else None (the beads' unit)."""
+    own = getattr(geometry, "length_unit", None)
+    own = "um" if own == "µm" else own
+    if own is not None and flag is not None and flag.replace("µm", "um") != own:
+        raise bead_files.BeadError(f"{path}: --case-units {flag} contradicts the case's unit = {own!r}")
+    return own or flag
+
+
 def load(case, path, units=None, case_units=None, material=(), rotation=False, control="parametric"):
     """The beads of ``path`` in the case's unit, screened against the
     geometry (inside the cell, outside the gel), and the parameter names;
     every check of the module docstring, before any mesh."""
     names = parameter_names(case, material, rotation)
     beads = bead_files.read_beads(path, units)
-    beads = bead_files.to_case_unit(beads, case_units or beads.unit)
+    beads = bead_files.to_case_unit(beads, case_unit(case.geometry, case_units, path) or beads.unit)
     geometry = case.geometry
     reduced = SymmetryMap(beads.x, geometry.axisymmetric, mirror_planes(geometry))
     inside, outside = bead_files.inside_cell_or_outside_gel(geometry, reduced.model_points)

@@ -1,0 +1,160 @@
+"""A demanding FEBio/Abaqus/saenopy user of `fibrousx sample`, `invert` and
+of results.json's provenance (session 7): each test is a finding of that
+round, made to fail on the code before its fix."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_failures import case_dict, cli, failing_case, one_sentence, write_case
+
+from fibrousx import results as results_module
+from fibrousx.case import Case
+from fibrousx.inverse import beads as bead_files
+from fibrousx.inverse import command
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "meshes" / "examples"
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    """A converged axisymmetric run (P1, 0.2R at the cell) with a PETSc
+    option and a load-stepping parameter of its own."""
+    tmp = tmp_path_factory.mktemp("run")
+    case = write_case(tmp / "c.toml", case_dict("c", **{"solver.initial_increment": 0.3,
+                                                        "solver.petsc": {"snes_max_it": 30}}))
+    p = cli("run", case, "--out", tmp / "run")
+    assert p.returncode == 0, p.stderr
+    return tmp / "run"
+
+
+def points(tmp_path, text, name="p.csv"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_sample_refuses_a_solution_file_cut_short(run_folder, tmp_path):
+    """A half-written solution.npz (a copy cut short): BadZipFile, exit 3
+    (under mpirun MPI_ABORT) before; now one sentence naming the file."""
+    folder = tmp_path / "cut"
+    folder.mkdir()
+    (folder / "solution.npz").write_bytes((run_folder / "solution.npz").read_bytes()[:3000])
+    p = cli("sample", folder, "--points", points(tmp_path, "x,y,z\n2,0,0\n"), "--out", tmp_path / "s.csv")
+    assert p.returncode == 2
+    assert "solution.npz: not a fibrousx solution file, or cut short" in one_sentence(p, "fibrousx: error:")
+    assert not (tmp_path / "s.csv").exists()
+
+
+def test_sample_refuses_a_failed_run_and_a_working_folder(tmp_path):
+    """The folder of a run whose load stepping failed was answered with
+    "solution.npz: no such file (a converged run writes it)"; now the run's
+    status and error are named.  A missing folder is named as a folder, and a
+    run's hidden working folder is refused."""
+    case = write_case(tmp_path / "f.toml", failing_case("f"))
+    assert cli("run", case, "--out", tmp_path / "failed").returncode == 1
+    p_csv = points(tmp_path, "x,y,z\n2,0,0\n")
+    p = cli("sample", tmp_path / "failed", "--points", p_csv)
+    assert p.returncode == 2
+    line = one_sentence(p, "fibrousx: error:")
+    assert "holds a run that did not converge (status 'failed': load stepping stopped" in line
+    p = cli("sample", tmp_path / "nosuch", "--points", p_csv)
+    assert "nosuch: no such run folder" in one_sentence(p, "fibrousx: error:")
+    (tmp_path / ".r.running-1@host-x").mkdir()
+    p = cli("sample", tmp_path / ".r.running-1@host-x", "--points", p_csv)
+    assert "is the working folder of a run that has not ended" in one_sentence(p, "fibrousx: error:")
+
+
+def test_sample_honours_the_points_units(run_folder, tmp_path):
+    """A points file with '# units: um' was sampled as if in the run's own
+    unit (10 µm read as 10 R: nan, silently).  Now a run without a physical
+    length unit refuses it; a run in µm converts nm points, and writes the
+    displacement in the points' unit with the units line."""
+    um = points(tmp_path, "# units: um\nx,y,z\n2,0,0\n")
+    p = cli("sample", run_folder, "--points", um, "--out", tmp_path / "s.csv")
+    assert p.returncode == 2
+    assert "the points are in um, but the run has no physical length unit" in one_sentence(p, "fibrousx: error:")
+    # the same points as '# units: R' (the run's own unit) sample as without a units line
+    plain = cli("sample", run_folder, "--points", points(tmp_path, "x,y,z\n2,0,0\n", "a.csv"), "--out",
+                tmp_path / "a_out.csv")
+    own = cli("sample", run_folder, "--points", points(tmp_path, "# units: R\nx,y,z\n2,0,0\n", "b.csv"), "--out",
+              tmp_path / "b_out.csv")
+    assert plain.returncode == own.returncode == 0
+    a = (tmp_path / "a_out.csv").read_text().splitlines()
+    b = (tmp_path / "b_out.csv").read_text().splitlines()
+    assert b == ["# units: R", *a] and np.isfinite(float(a[1].split(",")[3]))
+    # a run in µm (an ImportedCell's unit = "um"): nm points are 1e-3 µm
+    assert command_scale("nm", "µm") == pytest.approx(1e-3, rel=1e-15)
+    assert command_scale("R", "µm") == 1.0 and command_scale(None, None) == 1.0
+
+
+def command_scale(unit, run_unit):
+    from fibrousx.cli import _points_scale
+
+    return _points_scale("p.csv", unit, {"units": {"length": run_unit}} if run_unit else None)
+
+
+def test_beads_at_one_position_are_refused(tmp_path):
+    """Twenty bead rows pasted twice, or two displacements for one bead,
+    were fitted as more data (the pasted beads weighing twice); now refused
+    with their line numbers, before any mesh."""
+    rows = [f"{2 + 0.01 * i},{0.5},{0.1 * i},-0.01,0,0" for i in range(40)]
+    path = points(tmp_path, "# units: R\nx,y,z,ux,uy,uz\n" + "\n".join(rows + [rows[3].replace("-0.01", "-0.02")]))
+    with pytest.raises(bead_files.BeadError, match=r"2 beads share a reference position with another "
+                                                   r"\(lines 6, 43\); give each bead once"):
+        bead_files.read_beads(path)
+    path.write_text("# units: R\nx,y,z,ux,uy,uz\n" + "\n".join(rows))
+    assert len(bead_files.read_beads(path)) == 40
+
+
+def test_beads_in_nm_are_converted_to_an_imported_cells_micrometres(tmp_path):
+    """An ImportedCell with unit = "um" took the beads' unit (nm) as its own
+    when --case-units was not given: beads 8–13 µm from a 5 µm cell were read
+    as 8 000–13 000 µm and all refused as outside the gel.  Now the case's
+    own unit is used (and a contradicting --case-units refused); a case in
+    cell sizes (unit = "R") refuses physical beads with its reason."""
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(50, 3))
+    x = d / np.linalg.norm(d, axis=1)[:, None] * rng.uniform(8, 13, 50)[:, None]
+    path = points(tmp_path, "# units: nm\nx,y,z,ux,uy,uz\n" + "\n".join(
+        ",".join(f"{v:.9g}" for v in (*1000 * p, -10.0, 0, 0)) for p in x))
+    geometry = {"type": "ImportedCell", "surface": str(EXAMPLES / "sphere.stl"), "unit": "um", "gel_size": 4.0,
+                "h_cell": 2.0}
+    base = {"material": {"type": "NeoHookean", "E_b": 1.0, "nu": 0.3}, "loading": {"strain": 0.1}}
+    case = Case.from_dict({"name": "s", "geometry": geometry, **base})
+    beads, _, counts = command.load(case, path)
+    assert beads.unit == "um" and counts["outside_gel"] == 0
+    assert np.allclose(beads.x, x, rtol=1e-8) and np.allclose(beads.u[:, 0], -1e-2)
+    with pytest.raises(bead_files.BeadError, match="--case-units nm contradicts the case's unit = 'um'"):
+        command.load(case, path, case_units="nm")
+    in_R = Case.from_dict({"name": "s", "geometry": {**geometry, "unit": "R", "h_cell": 0.4}, **base})
+    with pytest.raises(bead_files.BeadError, match="beads in nm and the case in R"):
+        command.load(in_R, path)
+
+
+def test_results_name_the_source_and_every_solver_setting(run_folder, tmp_path, monkeypatch):
+    """results.json named the package version (0.1.0 for every commit) and
+    only the solver options the case gave.  Now its provenance holds the
+    source's digest, which changes with any source file, and `solver` every
+    PETSc option the solver was set to (the defaults with the case's) and
+    the load stepping's parameters."""
+    r = json.loads((run_folder / "results.json").read_text())
+    assert r["provenance"]["source_sha256"] == results_module.source_digest()
+    solver = r["solver"]
+    assert solver["petsc_options"]["snes_max_it"] == "30"  # the case's
+    assert solver["petsc_options"]["snes_type"] == "newtonls" and "ksp_type" in solver["petsc_options"]
+    assert solver["stepping"]["initial_increment"] == 0.3 and solver["stepping"]["min_increment"] == 1e-3
+    assert solver["degree"] == 1
+    # the digest follows the source: a copy of the package, then one file changed
+    import fibrousx
+
+    copy = tmp_path / "fibrousx"
+    shutil.copytree(Path(fibrousx.__file__).parent, copy,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(fibrousx, "__file__", str(copy / "__init__.py"))
+    digest = results_module.source_digest.__wrapped__
+    assert digest() == results_module.source_digest()
+    (copy / "errors.py").write_text((copy / "errors.py").read_text() + "\n")
+    assert digest() != results_module.source_digest()
