@@ -158,3 +158,30 @@ def test_results_name_the_source_and_every_solver_setting(run_folder, tmp_path, 
     assert digest() == results_module.source_digest()
     (copy / "errors.py").write_text((copy / "errors.py").read_text() + "\n")
     assert digest() != results_module.source_digest()
+
+
+def test_an_inversion_names_its_beads_file_and_solver(run_folder, tmp_path):
+    """A parametric inversion's results.json named the bead file by path
+    only (an edited file looked the same) and gave only the solver options
+    the case set; now the file's sha256 and every solver setting.  The beads
+    are the run's own displacements (`fibrousx sample`, '# units: R'), so
+    the fit recovers the run's strain."""
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(60, 3))
+    x = d / np.linalg.norm(d, axis=1)[:, None] * rng.uniform(1.6, 4.0, 60)[:, None]
+    pts = points(tmp_path, "# units: R\nx,y,z\n" + "\n".join(",".join(f"{v:.9g}" for v in p) for p in x))
+    assert cli("sample", run_folder, "--points", pts, "--out", tmp_path / "beads.csv").returncode == 0
+    case = write_case(tmp_path / "c.toml", case_dict("c"))
+    p = cli("invert", case, "--beads", tmp_path / "beads.csv", "--out", tmp_path / "inv")
+    assert p.returncode == 0, p.stderr
+    r = json.loads((tmp_path / "inv" / "results.json").read_text())
+    import hashlib
+
+    assert r["beads_sha256"] == hashlib.sha256((tmp_path / "beads.csv").read_bytes()).hexdigest()[:16]
+    assert r["solver"]["petsc_options"]["snes_type"] == "newtonls" and "initial_increment" in r["solver"]["stepping"]
+    assert "source_sha256" in r["provenance"]
+    # the run's strain u0/R = 0.2 on both axes of the sphere, from the CSV's 10 digits
+    # (measured: within 2.6e-11 of it, tolerance 1e-10); no drift (measured 1.4e-12, tolerance 1e-11)
+    estimates = {k: v["value"] for k, v in r["estimates"].items()}
+    assert abs(estimates["epsilon_a"] - 0.2) < 1e-10 and abs(estimates["epsilon_b"] - 0.2) < 1e-10
+    assert max(abs(estimates[k]) for k in ("t_x", "t_y", "t_z")) < 1e-11

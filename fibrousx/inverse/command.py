@@ -23,6 +23,7 @@ where the model does not fit).
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import shutil
 import sys
@@ -36,7 +37,7 @@ from fibrousx.inverse import beads as bead_files
 from fibrousx.inverse.model import BeadModel, ForwardFailure, parameter_names
 from fibrousx.inverse.parametric import fit
 from fibrousx.results import write_json
-from fibrousx.run import RUN_FILES, agree, install, log_file, prepare
+from fibrousx.run import RUN_FILES, agree, install, log_file, prepare, solver_settings
 from fibrousx.sampling import SymmetryMap, mirror_planes
 
 log = logging.getLogger(__name__)
@@ -176,6 +177,7 @@ def invert(case, beads_path, out, *, units=None, case_units=None, material=(), r
     out = Path(out)
     beads, names, counts = load(case, beads_path, units, case_units, material, rotation)
     results = {"case": case.parameters(), "control": "parametric", "beads_file": str(beads_path),
+               "beads_sha256": hashlib.sha256(Path(beads_path).read_bytes()).hexdigest()[:16],
                "length_unit": beads.unit, "bead_counts": counts, "parameters": list(names), "status": "running"}
 
     def body(work):
@@ -185,6 +187,7 @@ def invert(case, beads_path, out, *, units=None, case_units=None, material=(), r
             log.info("[%s] inverting %d beads for %s", case.name, len(beads), ", ".join(names))
             beads = drop_outside_mesh(model, beads, counts)
             results["dofs"] = model.problem.dofs()
+            results["solver"] = solver_settings(model.problem.solver, case)
             fitted = fit(model, beads, log=lambda text: log.info("[%s] %s", case.name, text))
             x = fitted.pop("x")
             results.update(fitted, status="converged", **cost_beside_a_forward_solve(model, lambda: model.solve(x)))
