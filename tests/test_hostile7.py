@@ -185,3 +185,22 @@ def test_an_inversion_names_its_beads_file_and_solver(run_folder, tmp_path):
     estimates = {k: v["value"] for k, v in r["estimates"].items()}
     assert abs(estimates["epsilon_a"] - 0.2) < 1e-10 and abs(estimates["epsilon_b"] - 0.2) < 1e-10
     assert max(abs(estimates[k]) for k in ("t_x", "t_y", "t_z")) < 1e-11
+
+
+def test_a_fit_stopped_at_its_evaluation_limit_is_not_a_result(run_folder, tmp_path, monkeypatch):
+    """least_squares stopped by its evaluation limit (success False) was
+    written as "status": "converged" (exit 0); now it is a failed
+    inversion that names why, its estimates kept in results.json."""
+    import functools
+
+    from fibrousx.inverse import parametric
+
+    x = np.array([[2.0, 0.3, 0.5], [0.4, 2.5, 1.0], [1.5, 1.5, -1.2], [0.2, 0.3, 3.0], [3.1, 0.0, 0.2]])
+    pts = points(tmp_path, "# units: R\nx,y,z\n" + "\n".join(",".join(map(str, p)) for p in x))
+    assert cli("sample", run_folder, "--points", pts, "--out", tmp_path / "beads.csv").returncode == 0
+    case = Case.from_dict({**case_dict("c", **{"loading.strain": 0.1})})
+    monkeypatch.setattr(command, "fit", functools.partial(parametric.fit, max_nfev=1))
+    r = command.invert(case, tmp_path / "beads.csv", tmp_path / "inv")
+    assert r["status"] == "failed" and r["success"] is False
+    assert r["error"].startswith("the fit stopped before it converged after 1 model evaluations")
+    assert json.loads((tmp_path / "inv" / "results.json").read_text())["status"] == "failed"

@@ -191,6 +191,9 @@ def invert(case, beads_path, out, *, units=None, case_units=None, material=(), r
             fitted = fit(model, beads, log=lambda text: log.info("[%s] %s", case.name, text))
             x = fitted.pop("x")
             results.update(fitted, status="converged", **cost_beside_a_forward_solve(model, lambda: model.solve(x)))
+            if not fitted["success"]:  # the estimates stay in results.json, but are not a result
+                results.update(status="failed", error=f"the fit stopped before it converged after "
+                               f"{fitted['evaluations']} model evaluations: {fitted['message']}")
             if comm.rank == 0:
                 plots(work, results)
             log.info("[%s] %s", case.name, ", ".join(
