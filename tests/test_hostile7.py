@@ -129,6 +129,10 @@ def test_beads_in_nm_are_converted_to_an_imported_cells_micrometres(tmp_path):
     assert np.allclose(beads.x, x, rtol=1e-8) and np.allclose(beads.u[:, 0], -1e-2)
     with pytest.raises(bead_files.BeadError, match="--case-units nm contradicts the case's unit = 'um'"):
         command.load(case, path, case_units="nm")
+    own = points(tmp_path, "# units: R\nx,y,z,ux,uy,uz\n" + "\n".join(  # the case's own unit: taken as it is
+        ",".join(f"{v:.9g}" for v in (*p, -0.01, 0, 0)) for p in x), "own.csv")
+    beads, _, counts = command.load(case, own)
+    assert beads.unit == "R" and counts["outside_gel"] == 0 and np.allclose(beads.x, x, rtol=1e-8)
     in_R = Case.from_dict({"name": "s", "geometry": {**geometry, "unit": "R", "h_cell": 0.4}, **base})
     with pytest.raises(bead_files.BeadError, match="beads in nm and the case in R"):
         command.load(in_R, path)

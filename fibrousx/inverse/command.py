@@ -68,7 +68,8 @@ def load(case, path, units=None, case_units=None, material=(), rotation=False, c
     every check of the module docstring, before any mesh."""
     names = parameter_names(case, material, rotation)
     beads = bead_files.read_beads(path, units)
-    beads = bead_files.to_case_unit(beads, case_unit(case.geometry, case_units, path) or beads.unit)
+    if beads.unit != "R":  # R: the case's own unit, whatever it is
+        beads = bead_files.to_case_unit(beads, case_unit(case.geometry, case_units, path) or beads.unit)
     geometry = case.geometry
     reduced = SymmetryMap(beads.x, geometry.axisymmetric, mirror_planes(geometry))
     inside, outside = bead_files.inside_cell_or_outside_gel(geometry, reduced.model_points)
