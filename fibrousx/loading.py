@@ -16,6 +16,7 @@ contracting by u0 has ε_a = ε_b = u0/R (NOTES 8).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -216,6 +217,10 @@ def _surface(cls):
         from fibrousx import surface_loads
 
         kind = getattr(surface_loads, cls)
+        missing = [f.name for f in dataclasses.fields(kind) if f.name not in table and
+                   f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+        if missing:  # before the constructor, whose TypeError names no key of [loading]
+            raise LoadingError(f"{cls}: give {' and '.join(missing)}")
         if "file" in table and isinstance(table["file"], str):
             table["file"] = str((Path(base) / table["file"]).resolve())
         return kind(**table)

@@ -208,3 +208,17 @@ def test_a_fit_stopped_at_its_evaluation_limit_is_not_a_result(run_folder, tmp_p
     assert r["status"] == "failed" and r["success"] is False
     assert r["error"].startswith("the fit stopped before it converged after 1 model evaluations")
     assert json.loads((tmp_path / "inv" / "results.json").read_text())["status"] == "failed"
+
+
+@pytest.mark.parametrize("load, key", [({"type": "surface_displacement"}, "file"), ({"type": "traction"}, "file"),
+                                       ({"type": "pressure"}, "value")])
+def test_a_surface_load_without_its_file_or_value_names_the_key(tmp_path, load, key):
+    """`[loading] type = "surface_displacement"` without `file` (or a
+    pressure without `value`) was a TypeError from the constructor, exit 3;
+    now one sentence naming the key, before any mesh."""
+    d = case_dict("c")
+    d["loading"] = load
+    p = cli("run", write_case(tmp_path / "c.toml", d), "--out", tmp_path / "out")
+    assert p.returncode == 2
+    assert one_sentence(p, "fibrousx: error: [loading]").endswith(f": give {key}")
+    assert not (tmp_path / "out").exists()
