@@ -222,3 +222,21 @@ def test_a_surface_load_without_its_file_or_value_names_the_key(tmp_path, load, 
     assert p.returncode == 2
     assert one_sentence(p, "fibrousx: error: [loading]").endswith(f": give {key}")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.mpi
+def test_a_cut_short_solution_file_is_refused_on_every_rank(tmp_path_factory):
+    """Under mpirun a solution.npz cut short was a BadZipFile on each rank
+    (exit 3, MPI_ABORT); now every rank raises the same UserError."""
+    from mpi4py import MPI
+
+    from fibrousx import solutions
+    from fibrousx.errors import UserError
+
+    comm = MPI.COMM_WORLD
+    folder = Path(comm.bcast(str(tmp_path_factory.mktemp("cut")) if comm.rank == 0 else None, root=0))
+    if comm.rank == 0:  # a zip's first local header, then nothing: what a copy stopped after 30 bytes holds
+        (folder / "solution.npz").write_bytes(b"PK\x03\x04" + bytes(26))
+    comm.barrier()
+    with pytest.raises(UserError, match="solution.npz: not a fibrousx solution file, or cut short"):
+        solutions.load(folder / "solution.npz", comm)
