@@ -49,7 +49,7 @@ def test_the_cell_surface_edge_nodes_lie_on_the_file_surface_near_their_edges(mo
     off = np.linalg.norm(facets[:, 3:] - midpoints, axis=-1).max() / np.linalg.norm(v[:, 1] - v[:, 0], axis=1).mean()
     print(f"edge nodes: {on_surface:.2e} R from the file's surface; at most {off:.3f} edge lengths off the midpoint")
     # measured: ≤ 8.2e-16 R from the file's triangles (all the cell facets' nodes, vertices too); 0.173
-    # (spheroid), 0.081 (sphere), 0.162 (tif sphere) edge lengths off the midpoint (gmsh's placement: 1.25 for
+    # (spheroid), 0.081 (sphere), 0.184 (tif sphere) edge lengths off the midpoint (gmsh's placement: 1.25 for
     # the spheroid); tolerances 1e-12 R, 0.5
     assert on_surface < 1e-12
     assert off < 0.5
@@ -84,10 +84,10 @@ def test_region_reach_and_profile_lines_on_the_meshes_where_the_pull_back_failed
     print(f"X_c {x_c:.4f} (exact {X0 / np.sqrt(0.3):.4f}); ", end="")
     print(f"reach {reach['from_centre']:.4f} (exact {np.sqrt(2.5):.4f}) over {reach['rays']} rays; "
           f"profile starts {max(gap):.2e} R beyond the curved surface")
-    # measured: reach errors +0.0285 (spheroid), +0.0204 (sphere), +0.0138 (tif sphere), tolerance 0.06;
-    # starts on the curved surface to 6e-16 R, but 2.85e-3 R beyond it on the tif sphere's flattened pole
+    # measured: reach errors +0.0285 (spheroid), +0.0204 (sphere), +0.0125 (tif sphere), tolerance 0.06;
+    # starts on the curved surface to 6e-16 R, but 2.84e-3 R beyond it on the tif sphere's flattened pole
     # (moved into the cells DOLFINx finds: at most 1e-2 of the distance), tolerance 8e-3 R
     assert abs(error) < 0.06
-    # X_c: measured relative errors 6.4e-3 (spheroid), 1.1e-3 (sphere), 5.6e-3 (tif sphere), tolerance 1.9e-2
+    # X_c: measured relative errors 6.4e-3 (spheroid), 1.1e-3 (sphere), 3.8e-3 (tif sphere), tolerance 1.9e-2
     assert x_c == pytest.approx(X0 / np.sqrt(0.3), rel=1.9e-2)  # u·e/u0 = (X0/X)² falls to 0.3 at X0/√0.3
     assert max(gap) < 8e-3

@@ -53,13 +53,13 @@ def edges_shared_once_each_way(faces):
 
 
 @pytest.mark.parametrize("axes, dV_tol, dev_tol", [
-    ((8, 8, 8), 0.01, 1.5),  # measured |dV|/V 0.003 %, max deviation 0.63 µm = 0.42 dz
-    ((5, 5, 10), 0.015, 1.0),  # measured dV/V -0.59 %, max deviation 0.34 µm = 0.23 dz
+    ((8, 8, 8), 0.005, 1.5),  # measured dV/V +0.14 % (the voxel count's), max deviation 0.63 µm = 0.42 dz
+    ((5, 5, 10), 0.007, 1.0),  # measured dV/V -0.23 %, max deviation 0.35 µm = 0.23 dz
 ])
 def test_voxelised_ellipsoid_gives_its_surface(axes, dV_tol, dev_tol):
     """With voxels 0.5 × 0.5 × 1.5 µm and the default smoothing, the surface
     of a voxelised sphere (R = 8 µm) and prolate spheroid (5, 5, 10 µm)
-    encloses the true volume to 1 % and lies within a z voxel of the true
+    encloses the true volume to 0.7 % and lies within a z voxel of the true
     surface (tolerances ~3x of the measured, given beside each case)."""
     mask, origin = voxelised(axes, CONFOCAL)
     vertices, faces = surface_from_mask(mask, CONFOCAL)
@@ -93,12 +93,82 @@ def test_taubin_keeps_the_volume_that_laplacian_smoothing_loses():
     voxel staircase; tolerance ±6 %); 50 pairs of plain Laplacian steps (μ = 0)
     shrink it by 33 % (required: more than 10 %)."""
     mask, _ = voxelised((5, 5, 10), CONFOCAL)
-    raw, faces = surface_from_mask(mask, CONFOCAL, smoothing=0, taubin_iterations=0)
+    raw, faces = surface_from_mask(mask, CONFOCAL, smoothing=0, taubin_iterations=0, keep_volume=False)
     volume = enclosed_volume(raw, faces)
     taubin = enclosed_volume(taubin_smooth(raw, faces, 50), faces) / volume - 1
     laplace = enclosed_volume(taubin_smooth(raw, faces, 50, mu=0.0), faces) / volume - 1
     assert -0.01 < taubin < 0.06
     assert laplace < -0.10
+
+
+#: The prolate spheroid of the verification (tests/test_imported_spheroid.py), semi-axes (x, y, z) in µm.
+SPHEROID = np.array([4.0, 4.0, 8.0])
+#: Offsets of the voxel grid from the spheroid's centre, in voxels (x, y, z): the first puts the voxel centres on
+#: the poles and the equator's axis points, just outside (a voxel is in when its centre is strictly inside).
+GRID_SHIFTS = ((0.0, 0.0, 0.0), (0.25, 0.5, 0.1), (0.5, 0.5, 0.5), (0.1, 0.3, 0.7), (0.4, 0.8, 0.6))
+
+
+def spheroid_surface(voxel_size, shift, **kwargs):
+    """The TriangulatedSurface from the mask of SPHEROID (voxel in when its
+    centre is strictly inside) on the grid offset by ``shift`` voxels, and the mask."""
+    from fibrousx.geometry.surfaces import TriangulatedSurface
+
+    size = np.asarray(voxel_size, float)
+    grids = [np.arange(-e, e + 1e-9, h) + s * h for e, h, s in zip(SPHEROID + 3.0, size[::-1], shift)]
+    x, y, z = np.meshgrid(*grids, indexing="ij")
+    mask = ((x / SPHEROID[0]) ** 2 + (y / SPHEROID[1]) ** 2 + (z / SPHEROID[2]) ** 2 < 1).transpose(2, 1, 0)
+    vertices, faces = surface_from_mask(mask, voxel_size, **kwargs)
+    return TriangulatedSurface(vertices + [g[0] for g in grids], faces, check=False), mask
+
+
+def test_the_surface_encloses_the_volume_of_its_mask():
+    """Taubin's filter is not exactly volume-preserving: on the spheroid
+    4 × 4 × 8 µm with isotropic 0.5 µm voxels the surface after 50 pairs
+    encloses more than the mask's voxels (measured +1.21 % to +1.31 % over
+    GRID_SHIFTS; required > 0.5 %: the bias is there to remove).  The
+    surface is then offset along its normals to the mask's volume (voxel
+    count × voxel volume, unbiased over grid offsets): measured within
+    7.9e-10, tolerance 2.4e-9."""
+    for shift in GRID_SHIFTS:
+        surface, mask = spheroid_surface((0.5, 0.5, 0.5), shift)
+        raw, _ = spheroid_surface((0.5, 0.5, 0.5), shift, keep_volume=False)
+        voxels = mask.sum() * 0.125
+        print(f"shift {shift}: Taubin alone {raw.volume / voxels - 1:+.3e}, kept {surface.volume / voxels - 1:+.3e}")
+        assert raw.volume / voxels - 1 > 5e-3
+        assert surface.volume == pytest.approx(voxels, rel=2.4e-9)
+
+
+@pytest.mark.parametrize("voxel_size, R_tol, semi_tol, axis_tol", [
+    # measured largest |error| over GRID_SHIFTS: R 2.60e-3, semi-axes 5.56e-3, axis crossings 5.45e-2 (mean 2.11e-2)
+    ((1.0, 0.4, 0.4), 5e-3, 1e-2, 8e-2),
+    # R 1.91e-3, semi-axes 2.03e-3, axis crossings 3.03e-2 (mean 1.54e-2)
+    ((0.5, 0.25, 0.25), 4e-3, 4e-3, 5e-2),
+    # R 4.84e-4, semi-axes 4.98e-4, axis crossings 1.63e-2 (mean 8.44e-3)
+    ((0.25, 0.125, 0.125), 1e-3, 1e-3, 2.5e-2),
+])
+def test_a_voxelised_spheroid_gives_its_size_and_semi_axes(voxel_size, R_tol, semi_tol, axis_tol):
+    """The spheroid 4 × 4 × 8 µm masked at confocal voxels (z 2.5× or 2×
+    coarser than x, y) on five grid offsets: the surface's equivalent radius
+    R = (3V/4π)^(1/3), its principal semi-axes (the ellipsoid of the same
+    second moments) and where it crosses the three axes (the profiles of
+    tests/test_imported_spheroid.py start there), each relative to the exact
+    value, within the tolerances measured per voxel size.  The volume is the
+    mask's (above), so R is off by the voxel count's own error; a crossing
+    where the surface is tangent to the voxel layers (poles, equator) is
+    off by up to half a voxel, the information the mask does not hold."""
+    points = np.vstack([np.diag(SPHEROID), -np.diag(SPHEROID)])
+    R_error, semi_error, axis_error = [], [], []
+    for shift in GRID_SHIFTS:
+        surface, _ = spheroid_surface(voxel_size, shift)
+        R_error.append(surface.equivalent_radius / np.prod(SPHEROID) ** (1 / 3) - 1)
+        semi_error.append(surface.principal_axes[1] / np.sort(SPHEROID)[::-1] - 1)
+        normals = points / np.linalg.norm(points, axis=1)[:, None]
+        offset = np.einsum("ij,ij->i", surface.closest_points(points) - points, normals)
+        axis_error.append(offset / np.concatenate([SPHEROID, SPHEROID]))
+    R_error, semi_error, axis_error = np.abs(R_error), np.abs(semi_error), np.abs(axis_error)
+    print(f"voxels {voxel_size}: |R error| {R_error.max():.2e}, |semi-axis error| {semi_error.max():.2e}, "
+          f"|axis crossing error| {axis_error.max():.2e} (mean {axis_error.mean():.2e})")
+    assert R_error.max() <= R_tol and semi_error.max() <= semi_tol and axis_error.max() <= axis_tol
 
 
 def test_specks_and_cavities_are_dropped():
@@ -157,10 +227,11 @@ def test_read_mask_from_tiff_and_npy(tmp_path):
     big[2:6, 3:9, 3:9] = 1
     tifffile.imwrite(tmp_path / "box.tif", big, imagej=True, resolution=(1 / 0.5, 1 / 0.5),
                      metadata={"spacing": 2.0, "unit": "micron"})
-    vertices, _ = surface_from_image(tmp_path / "box.tif", smoothing=0, taubin_iterations=0)
+    vertices, _ = surface_from_image(tmp_path / "box.tif", smoothing=0, taubin_iterations=0, keep_volume=False)
     assert vertices.max(axis=0) - vertices.min(axis=0) == pytest.approx([3, 3, 8])  # 6, 6, 4 voxels
     np.save(tmp_path / "box.npy", big)
-    vertices, _ = surface_from_image(tmp_path / "box.npy", (1, 1, 1), smoothing=0, taubin_iterations=0)
+    vertices, _ = surface_from_image(tmp_path / "box.npy", (1, 1, 1), smoothing=0, taubin_iterations=0,
+                                     keep_volume=False)
     assert vertices.max(axis=0) - vertices.min(axis=0) == pytest.approx([6, 6, 4])
     with pytest.raises(SegmentationError, match=re.escape("box.npy records no voxel size: give voxel_size")):
         surface_from_image(tmp_path / "box.npy")
@@ -259,7 +330,7 @@ def test_example_surfaces_are_closed_and_match_their_masks():
     """The STL cells are closed and outward; the sphere's and the spheroid's
     volumes are the exact ones to 0.5 % (chords; measured -0.24 %, -0.26 %);
     the protrusion cell's surface from its mask (voxels 0.4 × 0.4 × 1 µm)
-    encloses the STL's volume to 2 % (measured +0.65 %) and its mask's
+    encloses the STL's volume to 2 % (measured +0.86 %) and its mask's
     voxel size is read from the TIFF."""
     import meshio
 

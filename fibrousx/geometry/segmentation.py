@@ -17,7 +17,15 @@ cell, in µm, that a geometry embeds in a gel:
    the shrinking of plain Laplacian smoothing;
 6. every edge must be shared by two faces, in opposite directions (closed and
    consistently oriented), and the faces are ordered so that the enclosed
-   volume (divergence theorem) is positive: normals point out of the cell.
+   volume (divergence theorem) is positive: normals point out of the cell;
+7. the surface is offset along its normals by one distance so that it
+   encloses the mask's volume (the kept object's voxels, cavities filled,
+   times the voxel volume: unbiased over the grid's offset from the cell).
+   Steps 2, 3 and 5 each move the surface by a bias of their own (the 0.5
+   level of a smoothed mask moves in by about σ² times the mean curvature,
+   Taubin's filter passes low frequencies with a gain slightly above 1: +1.2
+   to +1.3 % in volume on a 4 × 4 × 8 µm spheroid of isotropic 0.5 µm voxels),
+   which this step removes.
 
 **Axis order.** ``voxel_size`` is ``(dz, dy, dx)`` in µm, in the order of the
 array's axes (numpy, tifffile and scikit-image all index an image as
@@ -152,8 +160,8 @@ def _voxel_size(voxel_size) -> np.ndarray:
     return size
 
 
-def surface_from_image(path, voxel_size=None, label=None, smoothing=None,
-                       taubin_iterations=50) -> tuple[np.ndarray, np.ndarray]:
+def surface_from_image(path, voxel_size=None, label=None, smoothing=None, taubin_iterations=50,
+                       keep_volume=True) -> tuple[np.ndarray, np.ndarray]:
     """The cell surface from a mask file: :func:`read_mask` (``label``), then
     :func:`surface_from_mask` with ``voxel_size`` ``(dz, dy, dx)`` in µm,
     by default the one the ImageJ TIFF records (:func:`read_voxel_size`)."""
@@ -162,24 +170,32 @@ def surface_from_image(path, voxel_size=None, label=None, smoothing=None,
         voxel_size = read_voxel_size(path)
         if voxel_size is None:
             raise SegmentationError(f"{path} records no voxel size: give voxel_size = (dz, dy, dx) in µm")
-    return surface_from_mask(mask, voxel_size, smoothing=smoothing, taubin_iterations=taubin_iterations)
+    return surface_from_mask(mask, voxel_size, smoothing=smoothing, taubin_iterations=taubin_iterations,
+                             keep_volume=keep_volume)
 
 
-def surface_from_mask(mask, voxel_size, smoothing=None, taubin_iterations=50) -> tuple[np.ndarray, np.ndarray]:
+def surface_from_mask(mask, voxel_size, smoothing=None, taubin_iterations=50,
+                      keep_volume=True) -> tuple[np.ndarray, np.ndarray]:
     """The closed, outward-oriented triangulated surface of the cell in the
     boolean ``mask`` (shape ``(nz, ny, nx)``), ``voxel_size = (dz, dy, dx)``
     in µm (see the module docstring for the steps and the axis order).
 
     ``smoothing`` is the Gaussian's standard deviation in µm (default: a
     third of the largest voxel edge; 0: none); ``taubin_iterations`` λ|μ
-    pairs of Taubin smoothing follow marching cubes (0: none).  The defaults
-    are those measured best on voxelised spheres and spheroids of 5–12 µm
-    semi-axes, voxels 0.5 × 0.5 × 1.5 µm down to 0.2 × 0.2 × 0.6 µm: enclosed
-    volume within 1 % of the true one, vertices within half a z voxel of the
-    true surface (tests/test_segmentation.py).  A larger ``smoothing``
-    shrinks the cell (its 0.5 level moves in by about σ²/R), many more
-    Taubin iterations inflate it slightly.  Returns ``(vertices
-    (n, 3) float64, x y z in µm; faces (m, 3) int64)``."""
+    pairs of Taubin smoothing follow marching cubes (0: none);
+    ``keep_volume`` offsets the result to the mask's volume (step 7; False:
+    the surface as smoothed).  The defaults are those measured best on
+    voxelised spheres and spheroids of 4–12 µm semi-axes, voxels 0.5 × 0.5 ×
+    1.5 µm down to 0.125 × 0.125 × 0.25 µm: vertices within half a z voxel
+    of the true surface; on a 4 × 4 × 8 µm spheroid at voxels 0.4 × 0.4 × 1,
+    0.25 × 0.25 × 0.5 and 0.125 × 0.125 × 0.25 µm the equivalent radius
+    within 0.26, 0.19 and 0.05 % (the voxel count's own error), the
+    principal semi-axes within 0.56, 0.20 and 0.05 % of the true ones
+    (tests/test_segmentation.py).
+    A larger ``smoothing`` flattens sharp features (the 0.5 level moves in
+    by about σ² times the mean curvature, most where the surface curves
+    most; step 7 restores the volume, not the shape).  Returns
+    ``(vertices (n, 3) float64, x y z in µm; faces (m, 3) int64)``."""
     from scipy import ndimage
 
     size = _voxel_size(voxel_size)
@@ -225,7 +241,38 @@ def surface_from_mask(mask, voxel_size, smoothing=None, taubin_iterations=50) ->
                                 "smooth less")
     origin = (np.array([s.start for s in box]) - pad) * size
     verts, faces = isosurface(field, 0.5, size, origin)
-    return taubin_smooth(verts, faces, int(taubin_iterations)), faces
+    verts = taubin_smooth(verts, faces, int(taubin_iterations))
+    if keep_volume:
+        verts = offset_to_volume(verts, faces, _filled_largest(mask).sum() * float(np.prod(size)))
+    return verts, faces
+
+
+def _filled_largest(mask) -> np.ndarray:
+    """The largest 6-connected object of the mask with its cavities filled:
+    the voxels the kept outer surface encloses."""
+    from scipy import ndimage
+
+    objects, count = ndimage.label(mask)
+    largest = objects == 1 + int(np.argmax(np.bincount(objects.ravel())[1:])) if count > 1 else mask
+    return ndimage.binary_fill_holes(largest)
+
+
+def offset_to_volume(vertices, faces, volume, steps=3) -> np.ndarray:
+    """The vertices moved along their (area-weighted) normals by one common
+    distance δ so that the closed, outward-oriented surface encloses
+    ``volume``: δ = (volume − V)/A, repeated ``steps`` times (V(δ) = V + Aδ +
+    O(δ² A H), so each step squares the relative error)."""
+    x = np.array(vertices, dtype=float)
+    for _ in range(steps):
+        v = x[faces]
+        twice_area = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+        normal = np.zeros_like(x)
+        for k in range(3):
+            np.add.at(normal, faces[:, k], twice_area)
+        normal /= np.linalg.norm(normal, axis=1)[:, None]
+        area = 0.5 * float(np.linalg.norm(twice_area, axis=1).sum())
+        x += (volume - enclosed_volume(x, faces)) / area * normal
+    return x
 
 
 def isosurface(values, level, spacing, origin=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
