@@ -98,7 +98,10 @@ def test_an_imported_sphere_converges_in_l2_and_h1_at_p1():
     contraction, P1 on a straight-sided mesh; a uniform size field
     h_cell = h_max = 0.3465R times 1/2, 1/√2, 1.  The orders of the L²
     error (formal 2) and of the H¹-seminorm error (formal 1) of both pairs
-    lie in a bracket about the formal order and agree."""
+    lie in a bracket about the formal order and agree.  Cost: 30.7 s user +
+    0.5 s system CPU time (getrusage of the whole pytest run, mesh and JIT
+    caches cold; 27.8 s user with the JIT cache warm), which the default
+    tier affords as it is."""
     base = ImportedCell(surface=str(EXAMPLES / "sphere.stl"), unit="R", gel="sphere", gel_size=2.0, h_cell=0.3465,
                         growth=0.3, h_max=0.3465, order=1)
     factors = (0.5, 1 / math.sqrt(2.0), 1.0)
