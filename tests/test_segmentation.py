@@ -108,17 +108,24 @@ SPHEROID = np.array([4.0, 4.0, 8.0])
 GRID_SHIFTS = ((0.0, 0.0, 0.0), (0.25, 0.5, 0.1), (0.5, 0.5, 0.5), (0.1, 0.3, 0.7), (0.4, 0.8, 0.6))
 
 
-def spheroid_surface(voxel_size, shift, **kwargs):
-    """The TriangulatedSurface from the mask of SPHEROID (voxel in when its
-    centre is strictly inside) on the grid offset by ``shift`` voxels, and the mask."""
-    from fibrousx.geometry.surfaces import TriangulatedSurface
-
+def spheroid_mask(voxel_size, shift):
+    """The mask (nz, ny, nx) of SPHEROID, a voxel in when its centre is
+    strictly inside, on the grid of ``voxel_size`` (dz, dy, dx) offset from
+    the centre by ``shift`` voxels (x, y, z); and where voxel [0, 0, 0] lies (x, y, z)."""
     size = np.asarray(voxel_size, float)
     grids = [np.arange(-e, e + 1e-9, h) + s * h for e, h, s in zip(SPHEROID + 3.0, size[::-1], shift)]
     x, y, z = np.meshgrid(*grids, indexing="ij")
-    mask = ((x / SPHEROID[0]) ** 2 + (y / SPHEROID[1]) ** 2 + (z / SPHEROID[2]) ** 2 < 1).transpose(2, 1, 0)
+    inside = (x / SPHEROID[0]) ** 2 + (y / SPHEROID[1]) ** 2 + (z / SPHEROID[2]) ** 2 < 1
+    return inside.transpose(2, 1, 0), np.array([g[0] for g in grids])
+
+
+def spheroid_surface(voxel_size, shift, **kwargs):
+    """The TriangulatedSurface of :func:`spheroid_mask`'s mask, and the mask."""
+    from fibrousx.geometry.surfaces import TriangulatedSurface
+
+    mask, origin = spheroid_mask(voxel_size, shift)
     vertices, faces = surface_from_mask(mask, voxel_size, **kwargs)
-    return TriangulatedSurface(vertices + [g[0] for g in grids], faces, check=False), mask
+    return TriangulatedSurface(vertices + origin, faces, check=False), mask
 
 
 def test_the_surface_encloses_the_volume_of_its_mask():

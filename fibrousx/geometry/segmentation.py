@@ -248,11 +248,12 @@ def surface_from_mask(mask, voxel_size, smoothing=None, taubin_iterations=50,
 
 
 def _filled_largest(mask) -> np.ndarray:
-    """The largest 6-connected object of the mask with its cavities filled:
-    the voxels the kept outer surface encloses."""
+    """The largest object of the mask (voxels joined by a face, an edge or
+    a corner) with its cavities filled: the voxels the kept outer surface
+    encloses."""
     from scipy import ndimage
 
-    objects, count = ndimage.label(mask)
+    objects, count = ndimage.label(mask, structure=np.ones((3, 3, 3)))
     largest = objects == 1 + int(np.argmax(np.bincount(objects.ravel())[1:])) if count > 1 else mask
     return ndimage.binary_fill_holes(largest)
 
