@@ -97,7 +97,7 @@ def profiles(name, contraction=CONTRACTION, geometry=None):
     return u / u0[:, None], x_t
 
 
-@pytest.mark.slow  # five 3D P2 solves (about 75 s of CPU each, 14 min each niced at load 9) and an axisymmetric one
+@pytest.mark.slow  # five 3D P2 solves and an axisymmetric one: 360 s CPU in all (16 min niced at load 5-9)
 def test_spheroid_stl_and_mask_match_the_analytic_spheroid_and_the_axisymmetric_reference(tmp_path):
     """The prolate spheroid α = 0.5 contracting by 25 % in volume (β = 0.5)
     in the fibrous gel, box half-width 4R, rollers; h_cell 0.35R, growth
@@ -142,7 +142,7 @@ def test_spheroid_stl_and_mask_match_the_analytic_spheroid_and_the_axisymmetric_
         assert x_t[k] == {"bound": ">", "value": pytest.approx(x_t["box"]["value"], abs=1.5e-10)}, x_t
 
 
-@pytest.mark.slow  # five 3D P2 solves (3-4 min each niced at load 10) and a refined axisymmetric one
+@pytest.mark.slow  # five 3D P2 solves and a refined axisymmetric one: 236 s CPU in all (12 min niced at load 5-9)
 def test_spheroid_stl_and_mask_reach_x_t_within_the_analytic_meshs_error(tmp_path):
     """The same meshes at 5 % volume contraction (β = 0.5), where the
     aligned region ends inside the box: X_t/R of the STL and of the finer
