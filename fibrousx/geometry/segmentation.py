@@ -191,7 +191,10 @@ def surface_from_mask(mask, voxel_size, smoothing=None, taubin_iterations=50,
     0.25 × 0.25 × 0.5 and 0.125 × 0.125 × 0.25 µm the equivalent radius
     within 0.26, 0.19 and 0.05 % (the voxel count's own error), the
     principal semi-axes within 0.56, 0.20 and 0.05 % of the true ones
-    (tests/test_segmentation.py).
+    (tests/test_segmentation.py).  Where the surface is tangent to the voxel
+    layers (a pole, a flat side) the mask holds its position only to within
+    half a voxel: there the spheroid's surface was up to 5.5, 3.0 and 1.6 %
+    of the semi-axis off.
     A larger ``smoothing`` flattens sharp features (the 0.5 level moves in
     by about σ² times the mean curvature, most where the surface curves
     most; step 7 restores the volume, not the shape).  Returns
