@@ -115,7 +115,7 @@ angle = np.degrees(np.arccos(min(1.0, abs(np.dot(shape["principal_axes"][0], axe
 print(f"meshed cell: volume {shape['volume'] / (4 * np.pi / 3):.3f} of the surface's, centroid "
       f"{np.round(shape['centroid'], 3)}, long axis {np.round(shape['principal_axes'][0], 3)} "
       f"({angle:.1f}° from the surface's)")
-# the P1 mesh at 0.3R flattens the thin protrusions a little: quick mode measured 0.909 of the volume, 2.7° (2.6° before the mask surface kept the mask's volume)
+# the P1 mesh at 0.3R flattens the thin protrusions a little: quick mode measured 0.909 of the volume, 2.7°
 assert angle < 10
 
 

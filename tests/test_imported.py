@@ -134,7 +134,7 @@ def sphere_stl(tmp_path):
 
 @pytest.mark.parametrize("keys, sentence", [
     ({"gel_size": 1.2}, r"the cell touches the gel: its surface comes within 0.199 of the gel's boundary"),
-    ({"gel_size": 0.5}, r"the cell leaves the gel"),
+    ({"gel_size": 0.5}, r"the cell leaves the gel: its surface reaches [0-9.]+ beyond the gel.s boundary"),
     ({"configuration": "contracted"}, "must be the cell's relaxed \\(reference\\) state"),
     ({"gel": "sphere", "dish_distance": 1.0}, "dish_distance needs gel = 'box'"),
     ({"h_cell": 0.6}, "h_cell = 0.6 is too coarse"),

@@ -5,6 +5,7 @@ surface, its accuracy on voxelised spheres and spheroids with confocal
 import hashlib
 import importlib.util
 import json
+import logging
 import re
 
 import numpy as np
@@ -205,7 +206,7 @@ def test_isosurface_of_a_field():
     assert np.abs(np.linalg.norm(vertices, axis=1) - R).max() < 0.007
 
 
-def test_read_mask_from_tiff_and_npy(tmp_path):
+def test_read_mask_from_tiff_and_npy(tmp_path, caplog):
     """Binary masks of any nonzero value, label masks with a label, singleton
     axes dropped; the ImageJ voxel size read back in (dz, dy, dx) order."""
     import tifffile
@@ -242,6 +243,14 @@ def test_read_mask_from_tiff_and_npy(tmp_path):
     assert vertices.max(axis=0) - vertices.min(axis=0) == pytest.approx([6, 6, 4])
     with pytest.raises(SegmentationError, match=re.escape("box.npy records no voxel size: give voxel_size")):
         surface_from_image(tmp_path / "box.npy")
+    # A voxel size that contradicts the file's (here given as x, y, z) is used, and said.
+    with caplog.at_level(logging.WARNING, logger="fibrousx.geometry.segmentation"):
+        surface_from_image(tmp_path / "box.tif", (0.5, 0.5, 2.0), smoothing=0, taubin_iterations=0)
+    assert "voxel_size (0.5, 0.5, 2) µm overrides the (2, 0.5, 0.5) µm that" in caplog.text
+    caplog.clear()
+    same, _ = surface_from_image(tmp_path / "box.tif", (2.0, 0.5, 0.5), smoothing=0, taubin_iterations=0,
+                                 keep_volume=False)
+    assert same.max(axis=0) - same.min(axis=0) == pytest.approx([3, 3, 8]) and "overrides" not in caplog.text
 
 
 TWO_LABELS = np.arange(3).repeat(8).reshape(2, 3, 4)
@@ -280,8 +289,18 @@ def _box(shape=(12, 12, 12), lo=3, hi=9):
     return mask
 
 
+def _two_boxes(second=5):
+    """Two cubes of 5³ and ``second``³ voxels, apart."""
+    mask = np.zeros((12, 20, 12), bool)
+    mask[3:8, 3:8, 3:8] = True
+    mask[3:3 + second, 12:12 + second, 3:3 + second] = True
+    return mask
+
+
 @pytest.mark.parametrize("mask, kwargs, message", [
     (np.ones((4, 4)), {}, "not a 3D image"),
+    (_two_boxes(), {}, "the mask holds 2 separate objects, the two largest of 125 and 125 voxels: more than one cell"),
+    (_two_boxes(3), {}, "the two largest of 125 and 27 voxels"),
     (np.zeros((5, 5, 5)), {}, "is empty"),
     (TWO_LABELS, {}, "the mask holds 2 labels (1, 2), not one cell"),
     (_box(lo=5, hi=7), {}, f"8 voxels, fewer than {MIN_VOXELS}"),

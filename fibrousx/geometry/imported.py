@@ -143,9 +143,10 @@ class ImportedCell(Geometry):
         if self.gel == "sphere":
             clearance = self.L - np.max(np.linalg.norm(cell.vertices - self.cell_centre, axis=1))
         if clearance <= self.h_cell:
+            where = (f"reaches {-clearance:.3g} beyond the gel's boundary" if clearance <= 0 else
+                     f"comes within {clearance:.3g} of the gel's boundary, less than h_cell = {self.h_cell:g}")
             raise GeometryError(f"{name} the cell {'leaves' if clearance <= 0 else 'touches'} the gel: its surface "
-                                f"comes within {clearance:.3g} of the gel's boundary (gel_size = {self.gel_size:g} "
-                                f"{self.gel_size_unit}, L = {self.L:.3g}), less than h_cell = {self.h_cell:g}")
+                                f"{where} (gel_size = {self.gel_size:g} {self.gel_size_unit}, L = {self.L:.3g})")
 
     # -- the cell -------------------------------------------------------------
     @property

@@ -11,7 +11,9 @@ cell, in µm, that a geometry embeds in a gel:
    (per axis ``smoothing / voxel size``: confocal z voxels are larger);
 3. marching cubes (scikit-image, with the voxel size as ``spacing``) takes
    its 0.5 level, the cell's boundary;
-4. the largest closed surface is kept (specks and inner cavities go);
+4. the largest closed surface is kept (specks and inner cavities go; a mask
+   whose second object holds more than ``MAX_SECOND_OBJECT`` of the
+   largest's voxels holds two cells and is refused);
 5. Taubin's λ|μ smoothing (Taubin 1995, *A signal processing approach to
    fair surface design*) takes the voxel staircase off the vertices without
    the shrinking of plain Laplacian smoothing;
@@ -54,6 +56,9 @@ log = logging.getLogger(__name__)
 
 #: Objects of fewer voxels are refused: no cell surface can be read from them.
 MIN_VOXELS = 27
+#: A second object of the mask larger than this fraction of the largest one's
+#: voxels is another cell, not a speck of segmentation noise: refused.
+MAX_SECOND_OBJECT = 0.1
 #: Taubin's pass band k_PB = 1/λ + 1/μ ≈ 0.1 with λ = 0.5 (Taubin 1995, Sec. 4).
 TAUBIN_LAMBDA = 0.5
 TAUBIN_MU = -0.53
@@ -166,10 +171,15 @@ def surface_from_image(path, voxel_size=None, label=None, smoothing=None, taubin
     :func:`surface_from_mask` with ``voxel_size`` ``(dz, dy, dx)`` in µm,
     by default the one the ImageJ TIFF records (:func:`read_voxel_size`)."""
     mask = read_mask(path, label)
+    recorded = read_voxel_size(path)
     if voxel_size is None:
-        voxel_size = read_voxel_size(path)
-        if voxel_size is None:
+        if recorded is None:
             raise SegmentationError(f"{path} records no voxel size: give voxel_size = (dz, dy, dx) in µm")
+        voxel_size = recorded
+    elif recorded is not None and not np.allclose(_voxel_size(voxel_size), recorded, rtol=1e-6, atol=0.0):
+        given = ", ".join(f"{v:g}" for v in _voxel_size(voxel_size))
+        log.warning("voxel_size (%s) µm overrides the (%s) µm that %s records, in the order (dz, dy, dx)", given,
+                    ", ".join(f"{v:g}" for v in recorded), path)
     return surface_from_mask(mask, voxel_size, smoothing=smoothing, taubin_iterations=taubin_iterations,
                              keep_volume=keep_volume)
 
@@ -217,6 +227,7 @@ def surface_from_mask(mask, voxel_size, smoothing=None, taubin_iterations=50,
     if count < MIN_VOXELS:
         raise SegmentationError(f"the cell has {count} voxels, fewer than {MIN_VOXELS}: too small for a surface "
                                 "(is it the right label and voxel size?)")
+    _single_cell(mask)
     touching = [f"{axis}={i}" for k, axis in enumerate("zyx") for i in (0, mask.shape[k] - 1)
                 if np.take(mask, i, axis=k).any()]
     if touching:
@@ -250,15 +261,30 @@ def surface_from_mask(mask, voxel_size, smoothing=None, taubin_iterations=50,
     return verts, faces
 
 
-def _filled_largest(mask) -> np.ndarray:
-    """The largest object of the mask (voxels joined by a face, an edge or
-    a corner) with its cavities filled: the voxels the kept outer surface
-    encloses."""
+def _single_cell(mask) -> np.ndarray:
+    """The largest object of the boolean ``mask`` (voxels joined by a face,
+    an edge or a corner); one sentence if a second object holds more than
+    ``MAX_SECOND_OBJECT`` of its voxels (two cells, not a speck)."""
     from scipy import ndimage
 
     objects, count = ndimage.label(mask, structure=np.ones((3, 3, 3)))
-    largest = objects == 1 + int(np.argmax(np.bincount(objects.ravel())[1:])) if count > 1 else mask
-    return ndimage.binary_fill_holes(largest)
+    if count == 1:
+        return mask
+    sizes = np.bincount(objects.ravel())[1:]
+    first, second = np.sort(sizes)[::-1][:2]
+    if second > MAX_SECOND_OBJECT * first:
+        raise SegmentationError(f"the mask holds {count} separate objects, the two largest of {first} and {second} "
+                                f"voxels: more than one cell (a second object above {MAX_SECOND_OBJECT:g} of the "
+                                "largest is not a speck); keep one cell, e.g. as a label mask with label = ...")
+    return objects == 1 + int(np.argmax(sizes))
+
+
+def _filled_largest(mask) -> np.ndarray:
+    """The largest object of the mask (:func:`_single_cell`) with its
+    cavities filled: the voxels the kept outer surface encloses."""
+    from scipy import ndimage
+
+    return ndimage.binary_fill_holes(_single_cell(mask))
 
 
 def offset_to_volume(vertices, faces, volume, steps=3) -> np.ndarray:
