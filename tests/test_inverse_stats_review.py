@@ -50,8 +50,11 @@ def test_a_model_that_fits_still_takes_the_discrepancy_principle(floor, rate, we
     assert len(path) == weights, [e["chi2"] / N for e in path]
 
 
+KEY = {"case": "c", "beads": "b", "options": "o"}
+
+
 def state(history, m):
-    return {"fingerprint": "key", "alpha0": 1.0, "path": [], "history": history, "current": {"alpha": 1.0},
+    return {"fingerprint": KEY, "alpha0": 1.0, "path": [], "history": history, "current": {"alpha": 1.0},
             "ms": np.zeros((0, len(m))), "drifts": np.zeros((0, 3)), "m": m, "drift": np.zeros(3)}
 
 
@@ -72,17 +75,22 @@ def test_checkpoint_appends_the_history(tmp_path):
     # measured: 3 484 to 3 492 bytes (the history length's digits), while the history grew to 8 790 bytes
     assert sizes[-1] - sizes[0] <= 8 and grown > 8000, (sizes[0], sizes[-1], grown)
     assert len(checkpoint.history_path(where).read_text().splitlines()) == 100
-    back = checkpoint.read(where, "key", coordinates[::-1])
+    back = checkpoint.read(where, KEY, coordinates[::-1])
     assert back["history"] == history and np.array_equal(back["m"], m[::-1])
     with open(checkpoint.history_path(where), "a") as fh:  # a run stopped between its two writes
         fh.write(json.dumps({"iteration": 101}) + "\n")
-    resumed = checkpoint.read(where, "key", None)
+    resumed = checkpoint.read(where, KEY, None)
     assert resumed["history"] == history
     checkpoint.Writer(where, coordinates, MPI.COMM_SELF, resumed["history"])
     assert len(checkpoint.history_path(where).read_text().splitlines()) == 100
+    # Another inversion's checkpoint is refused, naming what differs.
+    with pytest.raises(UserError, match=r"another inversion \(the bead file differs\); run without --resume"):
+        checkpoint.read(where, KEY | {"beads": "x"}, None)
+    with pytest.raises(UserError, match=r"\(the case differs, the options differ: α, --rotation or the surface"):
+        checkpoint.read(where, {"case": "y", "beads": "b", "options": "z"}, None)
     checkpoint.history_path(where).unlink()
     with pytest.raises(UserError, match="its history .out.checkpoint.history is missing"):
-        checkpoint.read(where, "key", None)
+        checkpoint.read(where, KEY, None)
     checkpoint.remove(where)
     assert list(tmp_path.iterdir()) == []
 

@@ -38,6 +38,9 @@ from fibrousx.errors import UserError
 
 #: Largest distance (units of R) between a stored control DOF and the mesh's.
 MATCH = 1e-9
+#: What a refused ``--resume`` says for each part of :func:`fingerprint`.
+DIFFERS = {"case": "the case differs", "beads": "the bead file differs",
+           "options": "the options differ: α, --rotation or the surface basis"}
 
 
 def path_for(out) -> Path:
@@ -45,12 +48,16 @@ def path_for(out) -> Path:
     return out.parent / f".{out.name}.checkpoint.npz"
 
 
-def fingerprint(case, beads, options) -> str:
-    """A hash of the case, the beads and the inversion's ``options`` (a dict)."""
-    h = hashlib.sha256(json.dumps([case.parameters(), options], sort_keys=True, default=str).encode())
+def fingerprint(case, beads, options) -> dict:
+    """Hashes of the case, the beads and the inversion's ``options`` (a dict),
+    each apart so that a refused ``--resume`` can say which differs."""
+    def digest(value):
+        return hashlib.sha256(json.dumps(value, sort_keys=True, default=str).encode()).hexdigest()
+
+    h = hashlib.sha256()
     for a in (beads.x, beads.u, beads.sigma if beads.sigma is not None else np.zeros(0)):
         h.update(np.ascontiguousarray(a, dtype=float).tobytes())
-    return h.hexdigest()
+    return {"case": digest(case.parameters()), "beads": h.hexdigest(), "options": digest(options)}
 
 
 def history_path(path) -> Path:
@@ -147,9 +154,11 @@ def read(path, key, coordinates) -> dict:
                         "leaves one)") from None
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"--resume: {path} is not a fibrousx checkpoint ({exc})") from None
-    if state["fingerprint"] != key:
-        raise UserError(f"--resume: {path} belongs to another inversion (case, beads or options differ); "
-                        "run without --resume to start afresh")
+    stored_key = state["fingerprint"] if isinstance(state["fingerprint"], dict) else {}
+    differ = [DIFFERS[part] for part in key if stored_key.get(part) != key[part]]
+    if differ:
+        raise UserError(f"--resume: {path} belongs to another inversion ({', '.join(differ)}); run without "
+                        "--resume to start afresh")
     if coordinates is None:
         return state
     if len(stored) != len(coordinates):
