@@ -149,7 +149,9 @@ class PointField:
         validation.check(f"{type(self).__name__}:", "file", self.file, str, error=LoadingError)
         data, unit = read_points(self.file, ("x", "y", "z", *self.VALUES))
         if unit is not None and unit not in UNITS:
-            raise LoadingError(f"{self.file}: # unit = {unit!r}: must be one of {', '.join(map(repr, UNITS))}")
+            raise LoadingError(f"{self.file}: # unit = {unit!r}: must be one of {', '.join(map(repr, UNITS))} "
+                               "('case': the geometry's length unit, e.g. µm for an ImportedCell in µm; lengths "
+                               "in other physical units are not converted here)")
         if unit is not None and self.unit is not None and unit != self.unit:
             raise LoadingError(f"unit = {self.unit!r} contradicts the file's # unit = {unit!r}")
         _check_points(self.file, data[:, :3])
