@@ -17,6 +17,15 @@ of two members is the ratio of their factors, r = s_coarse / s_fine,
 exactly and everywhere (no representative size from element counts is
 needed).
 
+**Every member resolves the geometry.**  Coarsening stops at the domain's
+thinnest extent (:func:`thinnest`: the smallest of the lengths that set
+its size, a gel's thickness H, a matrix's L): a member whose largest
+element s·h_max exceeds it has fewer than one element across the domain
+there (Fig. 6's quick substrate pair had h_max 4 in a gel 2 thick) and is
+refused (:func:`scaled_case`), so a study's mesh keeps h_max ≤ thinnest/2
+for the factors 1, √2, 2.  Near the cell h_cell is bounded by the
+geometry's own check (h_cell ≤ half the cell's or patch's smallest length).
+
 **The estimate** (Roache's GCI as Celik et al., J. Fluids Eng. 130, 078001,
 2008, set it out): values φ1, φ2, φ3 on the fine, medium and coarse mesh,
 ratios r21 = s2/s1, r32 = s3/s2 (not necessarily equal), ε21 = φ2 − φ1,
@@ -106,13 +115,26 @@ def scaled(geometry, factor: float):
                                h_max=factor * geometry.h_max)
 
 
+def thinnest(geometry) -> float:
+    """The domain's thinnest extent: the smallest of the lengths that set its
+    size (``EXTENT``; a gel's thickness H, a matrix's L)."""
+    return min(getattr(geometry, k) for k in geometry.EXTENT)
+
+
 def scaled_case(case: dict, factor: float) -> dict:
     """A case dict's member of its mesh family of size field factor × h(d)
     (its geometry's h_cell, growth and h_max, the geometry's default h_max
-    where the dict leaves it out, all times ``factor``)."""
+    where the dict leaves it out, all times ``factor``); a ValueError if the
+    member's h_max exceeds the domain's :func:`thinnest` extent (module
+    docstring)."""
     from fibrousx.case import Case
 
     geometry = scaled(Case.from_dict(case).geometry, factor)
+    if geometry.h_max > thinnest(geometry):
+        extent = min(geometry.EXTENT, key=lambda k: getattr(geometry, k))
+        raise ValueError(f"{case.get('name', 'case')}: its mesh family's member of size × {factor:.3g} has "
+                         f"h_max = {geometry.h_max:.3g} > {extent} = {thinnest(geometry):.3g}, coarser than the "
+                         f"domain is thick; give the study's mesh h_max <= {thinnest(geometry) / factor:.3g}")
     return {**case, "geometry": {**case["geometry"], "h_cell": geometry.h_cell, "growth": geometry.growth,
                                  "h_max": geometry.h_max}}
 
