@@ -1,0 +1,49 @@
+"""The mesh-family store reads a member back only if today's code made it
+(fibrousx.studies.member_key): a member finished before a change of the
+solver or of a measure is solved again, not mixed with a finest member
+solved today.  Synthetic members written into a store; no solve."""
+
+import pytest
+
+from fibrousx import gridconvergence as gc
+from fibrousx import studies
+from fibrousx.case import Case
+from fibrousx.results import Failed, write_json
+
+CELL = {"schema": 2, "name": "sphere",
+        "geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 0.0, "L": 20.0, "h_cell": 0.1, "growth": 0.25},
+        "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
+        "loading": {"volume_contraction": 0.15, "beta": 0.0}}
+
+
+def test_a_member_made_by_other_code_is_not_read_back(tmp_path, monkeypatch):
+    """Two members finished by today's code are read back (X_t 9 and 9.5
+    with the finest 8.5); once the code changes (another code_key) the
+    same folders are not this code's members: the family asks the sweep
+    for new ones (here a sweep that runs nothing, so the family has no
+    result) instead of returning the old numbers."""
+    out = tmp_path / "fig3"
+    store = studies.family_store(out)
+    for f, X_t in zip(gc.FACTORS[1:], (9.0, 9.5)):
+        member = gc.scaled_case(CELL, f)
+        write_json(store / studies.member_key(member) / "results.json",
+                   {"status": "converged", "case_hash": Case.from_dict(member).hash(), "measures": {"X_t_over_R": X_t}})
+    finest = studies.Solved("sphere", "", {}, CELL, {"status": "converged", "measures": {"X_t_over_R": 8.5}})
+    asked = []
+    monkeypatch.setattr("fibrousx.sweep.run", lambda study, folder: asked.append([c["name"] for c in study["cases"]]))
+
+    today = studies.family_members({"sphere": finest}, out)["sphere"]
+    assert [m.measures["X_t_over_R"] for m in today] == [8.5, 9.0, 9.5]
+
+    monkeypatch.setattr(studies, "code_key", lambda: "0123456789ab")  # another fibrousx
+    changed = studies.family_members({"sphere": finest}, out)["sphere"]
+    assert isinstance(changed, Failed) and "mesh family" in changed.failed
+    assert len(asked) == 2 and not set(asked[1]) & set(asked[0])  # new folders for both members
+
+
+def test_the_code_key_covers_every_module_of_the_package():
+    """A digest of every .py file of fibrousx (the solver, the laws, the
+    measures, the studies): 12 hex digits, stable within a process."""
+    key = studies.code_key()
+    assert len(key) == 12 and int(key, 16) >= 0 and studies.code_key() == key
+    assert studies.member_key(CELL).endswith("-" + key)
