@@ -44,7 +44,11 @@ bound.
   matter: a chain "a < b < c" may hold inside the box and at no corner);
 - our error bar larger than our value itself (a parameter the data do not
   identify): not comparable;
-- a value missing, NaN or from a failed case: not comparable.
+- a value missing, NaN or from a failed case: not comparable;
+- an error bar sought on a mesh family and not found (a member failed, or
+  had no value): not comparable, for a numeric claim and for a
+  qualitative one naming that value (only a number that has no error bar
+  at all, or a bound, counts as 0).
 """
 
 from __future__ import annotations
@@ -241,16 +245,31 @@ def error_of(bar) -> float | None:
     return error if isinstance(error, float) and math.isfinite(error) else None
 
 
+def resolved(bar) -> bool:
+    """Whether an error bar sought on a mesh family was found: not for a
+    failed member (:class:`Failed`), nor for a record without an error
+    that is no bound (a member without a value); True for any other (a
+    plain number, none sought)."""
+    if isinstance(bar, Failed):
+        return False
+    return not isinstance(bar, GridConvergence) or bar.bound is not None or math.isfinite(bar.error)
+
+
+def _names(expect: str) -> set[str]:
+    """The names a condition uses."""
+    try:
+        return {n.id for n in ast.walk(ast.parse(expect, mode="eval")) if isinstance(n, ast.Name)}
+    except SyntaxError:
+        raise ClaimError(f"condition {expect!r} is not an expression") from None
+
+
 def judge(expect: str, values: dict, errors: dict) -> str:
     """The verdict of a qualitative claim: ``expect`` on the grid of its
     values' intervals (module docstring): each value it names at x − e, x
     and x + e (``errors``, name → error bar; a value without one stays as
     it is), a bound "> v" at v and at ∞.  The midpoints matter: a chain
     "a < b < c" may hold inside the box and at no corner."""
-    try:
-        named = {n.id for n in ast.walk(ast.parse(expect, mode="eval")) if isinstance(n, ast.Name)}
-    except SyntaxError:
-        raise ClaimError(f"condition {expect!r} is not an expression") from None
+    named = _names(expect)
     levels: dict[str, tuple] = {k: (values[k] - e, values[k], values[k] + e) for k, e in errors.items()
                                 if k in named and e is not None and isinstance(values.get(k), float)}
     levels.update({k: (v, Censored(v.bound, math.inf)) for k, v in values.items()
@@ -278,9 +297,10 @@ def evaluate(entry: dict, results: dict) -> Claim:
     paper = None if paper is None else float(paper)
     precision = float(entry.get("precision", 0.0))
     if "expect" in entry:
-        judged = judge(entry["expect"], values, value_errors)
+        unjudged = any(not resolved(bars[k]) for k in _names(entry["expect"]) if k in bars)
+        judged = NOT_COMPARABLE if unjudged else judge(entry["expect"], values, value_errors)
     else:
-        judged = verdict(ours, paper, precision, error, entry.get("paper_bound"))
+        judged = verdict(ours, paper, precision, error, entry.get("paper_bound")) if resolved(bar) else NOT_COMPARABLE
     names = {**values, **{f"{k}_error": e for k, e in value_errors.items()}, "ours": ours, "paper": paper,
              "error": error or 0.0, "precision": precision}
     notes = []

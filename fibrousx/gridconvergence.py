@@ -172,7 +172,8 @@ def estimate(values, ratios, band=BAND, formal=None) -> GridConvergence:
     """The grid-convergence record of φ1, φ2, φ3 (fine to coarse) on meshes
     of ratios (r21, r32) > 1; ``formal``: the order the discretisation
     should have, for the error of a sequence not in the asymptotic range
-    (default the band's lower end; module docstring)."""
+    (default the band's lower end; module docstring).  A member without a
+    value (NaN) leaves the record without an error bar (NaN), saying which."""
     phi1, phi2, phi3 = (float(v) for v in values)
     r21, r32 = (float(r) for r in ratios)
     if not (r21 > 1 and r32 > 1):
@@ -181,6 +182,10 @@ def estimate(values, ratios, band=BAND, formal=None) -> GridConvergence:
     formal = formal or lo
     common: dict[str, Any] = {"values": (phi1, phi2, phi3), "ratios": (r21, r32), "band": (lo, hi),
                               "formal": formal}
+    missing = [i + 1 for i, v in enumerate((phi1, phi2, phi3)) if not math.isfinite(v)]
+    if missing:
+        return GridConvergence(phi1, math.nan, math.nan, False, f"no value on mesh{'es' if len(missing) > 1 else ''} "
+                               f"{', '.join(map(str, missing))} (1 = finest): no error bar", **common)
     e21, e32 = phi2 - phi1, phi3 - phi2
     if e21 == 0 and e32 == 0:
         return GridConvergence(phi1, math.nan, 0.0, False, "not in the asymptotic range: equal values on three "
