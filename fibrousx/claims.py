@@ -46,9 +46,10 @@ bound.
   identify): not comparable;
 - a value missing, NaN or from a failed case: not comparable;
 - an error bar sought on a mesh family and not found (a member failed, or
-  had no value): not comparable, for a numeric claim and for a
-  qualitative one naming that value (only a number that has no error bar
-  at all, or a bound, counts as 0).
+  had no value): a numeric claim keeps "reproduced" (it holds for any
+  error bar), but not "differs" (a larger error bar could reproduce it):
+  not comparable; a qualitative claim naming that value is not comparable
+  (only a number that has no error bar at all, or a bound, counts as 0).
 """
 
 from __future__ import annotations
@@ -300,7 +301,9 @@ def evaluate(entry: dict, results: dict) -> Claim:
         unjudged = any(not resolved(bars[k]) for k in _names(entry["expect"]) if k in bars)
         judged = NOT_COMPARABLE if unjudged else judge(entry["expect"], values, value_errors)
     else:
-        judged = verdict(ours, paper, precision, error, entry.get("paper_bound")) if resolved(bar) else NOT_COMPARABLE
+        judged = verdict(ours, paper, precision, error, entry.get("paper_bound"))
+        if judged == DIFFERS and not resolved(bar):
+            judged = NOT_COMPARABLE
     names = {**values, **{f"{k}_error": e for k, e in value_errors.items()}, "ours": ours, "paper": paper,
              "error": error or 0.0, "precision": precision}
     notes = []

@@ -1,8 +1,9 @@
 """An error bar that was sought and not found — a mesh-family member that
-failed, or one without a value (a NaN) — leaves its claim *not
-comparable*: counting it as 0 (the policy's rule for a number that has no
-error bar at all) turned a claim the data cannot judge into "differs" or
-"reproduced"."""
+failed, or one without a value (a NaN) — cannot support "differs" (a
+larger error bar could reproduce the claim), nor a qualitative verdict:
+counting it as 0 (the policy's rule for a number that has no error bar at
+all) turned claims the data cannot judge into "differs" or "reproduced".
+A numeric "reproduced" holds for any error bar and stays."""
 
 import math
 
@@ -24,11 +25,15 @@ def test_a_numeric_claim_whose_family_failed_is_not_comparable():
     """Fig. 5g neo-Hookean: ours 1.96 against the paper's 1.8 ± 0.05.  With
     the family's error bar 0.2 it is reproduced, with none estimated (None)
     it differs, as the policy says; with a member failed it is not
-    comparable (it was "differs": the failed bar counted as 0)."""
+    comparable (it was "differs": the failed bar counted as 0).  At 1.82
+    it is reproduced with or without the failed member's error bar."""
     assert claims.evaluate(NEO_5G, fig5(0.2)).verdict == REPRODUCED
     assert claims.evaluate(NEO_5G, fig5(None)).verdict == DIFFERS
     failed = claims.evaluate(NEO_5G, fig5(MEMBER))
     assert failed.verdict == NOT_COMPARABLE and MEMBER.failed in failed.failed
+    close = fig5(MEMBER)
+    close["fig5"]["X_c_largest"]["neo-Hookean"] = 1.82
+    assert claims.evaluate(NEO_5G, close).verdict == REPRODUCED
 
 
 def line(aligned, cos, errors):

@@ -136,7 +136,7 @@ def test_a_result_with_error_bars_round_trips_and_an_older_format_is_refused(tmp
 
 
 def test_a_case_dicts_family_member_scales_the_whole_size_field():
-    d = {"geometry": {"type": "Substrate", "R": 1.0, "H": 1.0, "L": 10.0, "h_cell": 0.05, "growth": 0.3},
+    d = {"geometry": {"type": "Substrate", "R": 1.0, "H": 10.0, "L": 10.0, "h_cell": 0.05, "growth": 0.3},
          "material": {"type": "LinearElastic", "E_b": 1.0, "nu": 0.3}, "loading": {"epsilon_a": 0.2, "epsilon_b": 0.0}}
     member = gc.scaled_case(d, 2.0)
     assert member["geometry"] == {**d["geometry"], "h_cell": 0.1, "growth": 0.6, "h_max": 10.0}  # default h_max 5
