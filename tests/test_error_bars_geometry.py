@@ -44,7 +44,8 @@ SESSION6_QUICK_PAIR = {"schema": 2, "name": "substrate_fibrous",
 def test_a_member_coarser_than_the_gel_is_refused_in_one_sentence():
     """Session 6's quick substrate pair (h_max = H = 2): its √2 member
     (h_max 2.83) is refused, naming the case, the member and the bound."""
-    with pytest.raises(ValueError, match=r"substrate_fibrous: .* size × 1.41 has h_max = 2.83 > H = 2, .* h_max <= 1.41"):
+    with pytest.raises(ValueError,
+                       match=r"substrate_fibrous: .* size × 1.41 has h_max = 2.83 > H = 2, .* h_max <= 1.41"):
         gridconvergence.scaled_case(SESSION6_QUICK_PAIR, math.sqrt(2.0))
     fixed = {**SESSION6_QUICK_PAIR, "geometry": {**SESSION6_QUICK_PAIR["geometry"], "h_max": 1.0}}
     assert gridconvergence.scaled_case(fixed, 2.0)["geometry"]["h_max"] == 2.0

@@ -3,8 +3,6 @@
 solver or of a measure is solved again, not mixed with a finest member
 solved today.  Synthetic members written into a store; no solve."""
 
-import pytest
-
 from fibrousx import gridconvergence as gc
 from fibrousx import studies
 from fibrousx.case import Case
