@@ -26,11 +26,14 @@ from fibrousx.errors import UserError
 
 
 @functools.cache
+@functools.cache
 def source_digest() -> str:
     """The sha256 (16 hex digits) of the package's source: every ``.py``
     file under ``fibrousx/``, by relative path and content.  It names the
     code a result came from where no git is at hand (the stack's root, a
-    container); the same checkout gives the same digest."""
+    container); the same checkout gives the same digest.  Read once per
+    process: a sweep reuses a case's result, and a study a mesh-family
+    member, only when they carry today's digest."""
     import fibrousx
 
     root = Path(fibrousx.__file__).parent

@@ -52,7 +52,14 @@ from pathlib import Path
 from fibrousx import errors, petsc_options, validation
 from fibrousx.case import SECTIONS, Case, CaseError, section_keys
 from fibrousx.errors import UserError
-from fibrousx.results import UnreadableResults, atomic_write_text, is_censored, read_document, read_status
+from fibrousx.results import (
+    UnreadableResults,
+    atomic_write_text,
+    is_censored,
+    read_document,
+    read_status,
+    source_digest,
+)
 from fibrousx.run import agree, case_folder, log_file, record, remove_working_folders
 
 log = logging.getLogger(__name__)
@@ -217,10 +224,13 @@ def _status(case_dir: Path):
 
 
 def finished(case_dir: Path, d: dict) -> bool:
-    """Whether the case has a final result for exactly these parameters."""
+    """Whether the case has a final result for exactly these parameters,
+    made by today's code (:func:`fibrousx.results.source_digest`: a result
+    of other code is solved again rather than mixed with today's)."""
     res = _status(case_dir)
     return (bool(res) and res.get("status") in ("converged", "failed")
-            and res.get("case_hash") == Case.from_dict(d).hash())
+            and res.get("case_hash") == Case.from_dict(d).hash()
+            and res.get("provenance", {}).get("source_sha256") == source_digest())
 
 
 def _cell(value):

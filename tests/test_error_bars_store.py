@@ -6,7 +6,7 @@ solved today.  Synthetic members written into a store; no solve."""
 from fibrousx import gridconvergence as gc
 from fibrousx import studies
 from fibrousx.case import Case
-from fibrousx.results import Failed, write_json
+from fibrousx.results import Failed, source_digest, write_json
 
 CELL = {"schema": 2, "name": "sphere",
         "geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 0.0, "L": 20.0, "h_cell": 0.1, "growth": 0.25},
@@ -16,7 +16,7 @@ CELL = {"schema": 2, "name": "sphere",
 
 def test_a_member_made_by_other_code_is_not_read_back(tmp_path, monkeypatch):
     """Two members finished by today's code are read back (X_t 9 and 9.5
-    with the finest 8.5); once the code changes (another code_key) the
+    with the finest 8.5); once the code changes (another source digest) the
     same folders are not this code's members: the family asks the sweep
     for new ones (here a sweep that runs nothing, so the family has no
     result) instead of returning the old numbers."""
@@ -33,15 +33,16 @@ def test_a_member_made_by_other_code_is_not_read_back(tmp_path, monkeypatch):
     today = studies.family_members({"sphere": finest}, out)["sphere"]
     assert [m.measures["X_t_over_R"] for m in today] == [8.5, 9.0, 9.5]
 
-    monkeypatch.setattr(studies, "code_key", lambda: "0123456789ab")  # another fibrousx
+    monkeypatch.setattr(studies, "source_digest", lambda: "0123456789abcdef")  # another fibrousx
     changed = studies.family_members({"sphere": finest}, out)["sphere"]
     assert isinstance(changed, Failed) and "mesh family" in changed.failed
     assert len(asked) == 2 and not set(asked[1]) & set(asked[0])  # new folders for both members
 
 
-def test_the_code_key_covers_every_module_of_the_package():
-    """A digest of every .py file of fibrousx (the solver, the laws, the
-    measures, the studies): 12 hex digits, stable within a process."""
-    key = studies.code_key()
-    assert len(key) == 12 and int(key, 16) >= 0 and studies.code_key() == key
+def test_the_member_key_carries_the_source_digest():
+    """The member's folder ends with the digest of every .py file of fibrousx
+    (the solver, the laws, the measures, the studies): 16 hex digits, stable
+    within a process."""
+    key = source_digest()
+    assert len(key) == 16 and int(key, 16) >= 0 and source_digest() == key
     assert studies.member_key(CELL).endswith("-" + key)

@@ -84,3 +84,23 @@ def test_sweep_reruns_a_case_whose_parameters_changed(tmp_path):
     second = json.loads((tmp_path / "ok" / "results.json").read_text())
     assert second["case_hash"] != first["case_hash"]
     assert second["case"]["contraction"]["epsilon_a"] == pytest.approx(0.15)
+
+
+def test_sweep_reruns_a_case_made_by_other_code(tmp_path):
+    """A finished case is reused only if today's code made it (its
+    results.json's provenance.source_sha256): after a change of fibrousx
+    the case is solved again, not mixed with today's results."""
+    from fibrousx import results
+
+    study = {"name": "t", "base": BASE, "cases": [{"name": "ok", "loading.strain": 0.2}]}
+    sweep.run(study, tmp_path, workers=1)
+    path = tmp_path / "ok" / "results.json"
+    first = json.loads(path.read_text())
+    assert sweep.finished(tmp_path / "ok", sweep.expand(study)[0][2])
+    first["provenance"]["source_sha256"] = "0" * 16  # as if another version of fibrousx had made it
+    first["newton_iterations"] = -1
+    path.write_text(json.dumps(first))
+    assert not sweep.finished(tmp_path / "ok", sweep.expand(study)[0][2])
+    sweep.run(study, tmp_path, workers=1)
+    again = json.loads(path.read_text())
+    assert again["provenance"]["source_sha256"] == results.source_digest() and again["newton_iterations"] > 0

@@ -16,8 +16,6 @@ A case that fails does not stop its study: the result holds
 from __future__ import annotations
 
 import dataclasses
-import functools
-import hashlib
 import importlib
 from collections.abc import Callable
 from pathlib import Path
@@ -26,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from fibrousx import gridconvergence
-from fibrousx.results import Failed, StudyResult, read_status
+from fibrousx.results import Failed, StudyResult, read_status, source_digest
 
 HERE = Path(__file__).parent
 
@@ -120,24 +118,12 @@ def family_store(out) -> Path:
     return Path(out).absolute().parent / "mesh_family"
 
 
-@functools.cache
-def code_key() -> str:
-    """A digest of fibrousx's Python source, every module (the solver, the
-    laws, the measures, the studies' own measures such as Fig. 6's line):
-    the code that made a member's numbers."""
-    root = HERE.parent
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
-    return digest.hexdigest()[:12]
-
-
 def member_key(d: dict) -> str:
     """The folder of a mesh-family member in the store: its case hash, its
     mesh's key (the geometry's parameters, the gmsh version and the
     builder's code, :func:`fibrousx.meshing.cache_key`) and the code's
-    (:func:`code_key`), so that a finished member is reused only for the
-    same case on the same mesh by the same code: the finest member of a
+    (:func:`fibrousx.results.source_digest`), so that a finished member is
+    reused only for the same case on the same mesh by the same code: the finest member of a
     family solved in this process (Figs. 2, 3a–d, 4a–d, 5's thinnest and
     thickest gels, 6, 7) is always today's, and a member from before a
     change of the solver or a measure beside it would mix two codes in one
@@ -146,7 +132,7 @@ def member_key(d: dict) -> str:
     from fibrousx.case import Case
 
     case = Case.from_dict(d)
-    return f"{case.hash()}-{meshing.cache_key(case.geometry)}-{code_key()}"
+    return f"{case.hash()}-{meshing.cache_key(case.geometry)}-{source_digest()}"
 
 
 def family_members(finest: dict[str, Solved], out, factors=gridconvergence.FACTORS,
