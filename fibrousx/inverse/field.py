@@ -81,6 +81,11 @@ class FieldModel(BeadModel):
         regulariser = 0.5 * ufl.inner(ufl.grad(g) * P, ufl.grad(g) * P) * weight * ds
         self._regulariser = compat.form(regulariser)
         self._regulariser_gradient = compat.form(ufl.derivative(regulariser, g, ufl.TestFunction(problem.V)))
+        #: the regulariser's Hessian ∫_Γ ∇_Γφ:∇_Γψ dΓ (the surface Laplace–Beltrami stiffness, componentwise)
+        self.stiffness_form = ufl.derivative(ufl.derivative(regulariser, g, ufl.TestFunction(problem.V)), g,
+                                             ufl.TrialFunction(problem.V))
+        #: the KSP of the tangent-linear and adjoint solves (None: the Newton solver's own)
+        self.linear_solver = None
         self._lam = dolfinx.fem.Function(problem.V)
         self._jacobian_current = False  # solver.A is the Jacobian at the converged state
         jacobian = ufl.derivative(ufl.derivative(problem.energy, problem.u, ufl.TestFunction(problem.V)),
@@ -108,7 +113,7 @@ class FieldModel(BeadModel):
         solver = self.problem.solver
         b, w = solver.b.duplicate(), solver.b.duplicate()
         self._lifting(p["m"] - self._p["m"], b)
-        ksp = solver.snes.getKSP()
+        ksp = self.linear_solver or solver.snes.getKSP()
         ksp.solve(b, w)
         self.counts["linear_solves"] += 1
         if ksp.getConvergedReason() > 0:
@@ -205,9 +210,10 @@ class FieldModel(BeadModel):
         self._jacobian_current = True
 
     def _solve(self, b, x, kind):
-        """x ← K⁻¹ b with the solver's KSP and the matrix :meth:`linearise`
-        assembled (counted as a linear solve of ``kind``)."""
-        ksp = self.problem.solver.snes.getKSP()
+        """x ← K⁻¹ b with :attr:`linear_solver` (by default the Newton
+        solver's KSP) and the matrix :meth:`linearise` assembled (counted as a
+        linear solve of ``kind``)."""
+        ksp = self.linear_solver or self.problem.solver.snes.getKSP()
         ksp.solve(b, x)
         self.counts["linear_solves"] += 1
         self.counts[kind] = self.counts.get(kind, 0) + 1
