@@ -9,6 +9,8 @@ of each weight).
     stack/run mpirun -n 2 python3 benchmarks/bench_inverse_field.py --h 0.1 --h-max 0.5 --beads 2000  # ≈ 50 000 DOFs
     stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --alpha 1e-3      # one fixed weight
     stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --method gauss-newton  # the other optimiser
+    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --basis laplace-beltrami [--modes K] \
+        [--tangent-solver iterative]  # Laplace–Beltrami modes, Gauss–Newton (fibrousx.inverse.surface_basis)
 
 (inversion meshes: h 0.4 → 3 711 DOFs; h 0.1 with h_max 0.6 → 32 994, with 0.45 → 62 250.)
 The 3D octant (OctantCell, L = 6 R) of a prolate spheroid (α = 0.4),
@@ -21,7 +23,11 @@ discrepancy principle unless ``--alpha``).  The data come from the forward
 solver on a finer mesh (h and h_max × ``--data-refinement``, growth 0.3).  The
 inversion runs through :func:`fibrousx.inverse.field_inversion.invert_field`
 (the command's own path, checkpoints included) into a temporary folder.
-Times are wall seconds on rank 0.
+Times are wall seconds on rank 0.  Against the truth: the recovered surface
+displacement's relative ℓ² error over the control DOFs (the true affine
+data at the DOFs) and the contractility against that of a forward solve at
+the truth on the inversion's mesh; with a basis, its modes and the
+truncation check (2K modes at the chosen α).
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
+from fibrousx import tractions
 from fibrousx.case import Case
 from fibrousx.inverse.field_inversion import invert_field, peak_memory_mb
 from fibrousx.inverse.model import BeadModel
@@ -59,7 +66,11 @@ def main():
     p.add_argument("--noise", type=float, default=0.01)
     p.add_argument("--alpha", type=float, help="a fixed weight (default: the discrepancy principle)")
     p.add_argument("--max-iterations", type=int, default=200)
-    p.add_argument("--method", default="lbfgs", help="lbfgs (default) or gauss-newton")
+    p.add_argument("--method", help="lbfgs (default) or gauss-newton (the full field control)")
+    p.add_argument("--basis", default="none", help="none (default) or laplace-beltrami")
+    p.add_argument("--modes", type=int, help="modes per component (default: the bead-spacing rule)")
+    p.add_argument("--tangent-solver", default="direct", help="with a basis: direct (MUMPS LU, default) or "
+                   "iterative (the Newton solver's KSP)")
     args = p.parse_args()
     comm = MPI.COMM_WORLD
     say = print if comm.rank == 0 else (lambda *a, **k: None)
@@ -83,23 +94,25 @@ def main():
     comm.barrier()
     tic = time.perf_counter()
     res = invert_field(case(args.h, 0.5, args.h_max), folder / "beads.csv", folder / "out", alpha=args.alpha,
-                       max_iterations=args.max_iterations, method=args.method, comm=comm)
+                       max_iterations=args.max_iterations, method=args.method, basis=args.basis, modes=args.modes,
+                       tangent_solver=args.tangent_solver, comm=comm)
     seconds = time.perf_counter() - tic
     memory = peak_memory_mb(comm)
     if res["status"] != "converged":
         say(f"FAILED: {res.get('error')}")
         return 1
-    say(f"inversion ({args.method}): {res['dofs']} DOFs, {res['control_dofs']} control DOFs, "
+    say(f"inversion ({res['method']}): {res['dofs']} DOFs, {res['control_dofs']} control DOFs, "
         f"{res['bead_counts']['used']} beads, {comm.size} rank(s); {seconds:.1f} s in all; peak memory {memory:.0f} MB")
     ref = res["forward_solve_from_rest"]
     say(f"one forward solve from rest: {ref['jacobian_assemblies']} Jacobian assemblies, "
         f"{ref['linear_solves']} linear solves, {ref['newton_iterations']} Newton iterations")
-    say(f"{'alpha':>10} {'chi2/N':>8} {'iters':>6} {'fwd':>5} {'Newton':>6} {'J asm':>6} {'lin':>6} {'tang':>5} "
+    say(f"{'alpha':>10} {'J':>10} {'chi2/N':>8} {'iters':>6} {'fwd':>5} {'Newton':>6} {'J asm':>6} {'lin':>6} {'tang':>5} "
         f"{'adj':>5} {'Hv':>5} {'J asm/fwd':>9} {'lin/fwd':>8} {'s':>7} {'MB':>6}")
     n = 3 * res["bead_counts"]["used"]
     for e in res["alpha"]["path"]:
         c = e["counts"]
-        say(f"{e['alpha']:10.4g} {e['chi2'] / n:8.4f} {e['iterations']:6d} {c['forward_solves']:5d} "
+        say(f"{e['alpha']:10.4g} {(e['chi2'] + e['alpha'] * e['regularisation']) / 2:10.6g} {e['chi2'] / n:8.4f} "
+            f"{e['iterations']:6d} {c['forward_solves']:5d} "
             f"{c['newton_iterations']:6d} {c['jacobian_assemblies']:6d} {c['linear_solves']:6d} "
             f"{c.get('tangent_solves', 0):5d} {c.get('adjoint_solves', 0):5d} {c.get('hessian_products', 0):5d} "
             f"{c['jacobian_assemblies'] / ref['jacobian_assemblies']:9.1f} "
@@ -107,8 +120,26 @@ def main():
             f"{e['seconds']:7.1f} {e['peak_memory_mb']:6.0f}")
     say(f"chosen α = {res['alpha']['value']:.4g} ({res['alpha']['criterion']}); drift "
         + ", ".join(f"{k} = {v:.4g}" for k, v in res["drift"].items()) + f" (truth {TRUTH[2:].tolist()})")
+    surface = res["surface_displacement"]
+    xyz, component = np.array(surface["coordinates"]), np.array(surface["component"])
+    truth = -np.where(component == 2, TRUTH[1], TRUTH[0]) * xyz[np.arange(len(xyz)), component]
+    error = np.linalg.norm(np.array(surface["value"]) - truth) / np.linalg.norm(truth)
+    exact = BeadModel(case(args.h, 0.5, args.h_max), x[:5], comm=comm)
+    exact.solve(TRUTH)
+    contractility = tractions.surface_forces(exact.problem, "cell").summary()["contractility"]
+    exact.destroy()
+    say(f"surface displacement against the truth: relative ℓ² error {error:.4g}; contractility "
+        f"{res['tractions']['contractility']:.5g} against {contractility:.5g} ({res['tractions']['contractility'] / contractility - 1:+.3%})")
+    if "basis" in res:
+        b = res["basis"]
+        t = b["truncation"]
+        say(f"basis: {b['modes']} modes {b['modes_per_component']} (bead spacing {b['bead_spacing']:.3g}, shortest "
+            f"wavelength {b['shortest_wavelength']:.3g}); truncation check with {t['modes']} modes: m changes by "
+            f"{t['relative_change_m']:.3g}, χ² {t['chi2_with_K']:.6g} → {t['chi2']:.6g}, contractility by "
+            f"{t['contractility_relative_change']:+.3g} ({t['iterations']} iterations, "
+            f"{t['counts'].get('tangent_solves', 0)} tangent solves)")
     if comm.rank == 0:
-        (folder / "summary.json").write_text(json.dumps({k: res[k] for k in ("alpha", "cost", "dofs")}, default=str))
+        (folder / "summary.json").write_text(json.dumps({k: res.get(k) for k in ("alpha", "cost", "dofs", "basis")}, default=str))
         say(f"results: {folder / 'out'}")
     return 0
 

@@ -30,6 +30,10 @@ def add_arguments(parser):
                         "weight (default 200)")
     parser.add_argument("--method", help="field control: the optimiser, lbfgs (L-BFGS-B, the default) or "
                         "gauss-newton (trust-region Gauss-Newton-CG)")
+    parser.add_argument("--basis", help="field control: none (every cell-surface DOF a control, the default) or "
+                        "laplace-beltrami (the surface's Laplace-Beltrami modes, fitted by Gauss-Newton)")
+    parser.add_argument("--modes", type=int, help="field control with --basis laplace-beltrami: modes per "
+                        "displacement component (default: those of wavelength at least the bead spacing)")
     parser.add_argument("--resume", action="store_true", help="field control: continue an interrupted inversion "
                         "from its checkpoint beside --out")
     parser.add_argument("--out", help="output folder (default output/<case name>-inverse)")

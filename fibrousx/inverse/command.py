@@ -204,10 +204,12 @@ def main(args):
                             "displacement and the drift only; use --control parametric")
         results = invert_field(case, args.beads, out, units=args.units, case_units=args.case_units,
                                rotation=args.rotation, alpha=args.alpha, max_iterations=args.max_iterations,
-                               resume=args.resume, **({"method": args.method} if args.method else {}))
+                               resume=args.resume, method=args.method, basis=args.basis or "none",
+                               modes=args.modes)
     else:
         for flag, given in (("--alpha", args.alpha is not None), ("--resume", args.resume),
-                            ("--method", args.method is not None)):
+                            ("--method", args.method is not None), ("--basis", args.basis is not None),
+                            ("--modes", args.modes is not None)):
             if given:
                 raise UserError(f"{flag} belongs to the field control: add --control field")
         results = invert(case, args.beads, out, units=args.units, case_units=args.case_units, material=material,

@@ -30,6 +30,7 @@ unit times length unit squared).
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import resource
@@ -47,7 +48,8 @@ from fibrousx.inverse.command import cost_beside_a_forward_solve, drop_outside_m
 from fibrousx.inverse.field import Controls, FieldModel, fit_field
 from fibrousx.inverse.gauss_newton import fit_gauss_newton
 from fibrousx.inverse.model import ForwardFailure, InverseError
-from fibrousx.inverse.regularisation import TAU, choose, first_weight, is_refinement, next_weight
+from fibrousx.inverse.regularisation import choose, discrepancy_factor, first_weight, is_refinement, next_weight
+from fibrousx.inverse.surface_basis import SurfaceBasis, check_modes, fit_modal
 from fibrousx.run import agree, displacement_in_user_units, write_vtx
 
 log = logging.getLogger(__name__)
@@ -131,8 +133,12 @@ def peak_memory_mb(comm) -> float:
     return comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024
 
 
-def check_options(alpha, max_iterations, method):
-    if method not in METHODS:
+def check_options(alpha, max_iterations, method, basis="none", modes=None):
+    check_modes(basis, modes)
+    if basis != "none" and method is not None:
+        raise InverseError(f"--method {method}: a surface basis is fitted by Gauss–Newton in its modes "
+                           "(scipy's least_squares); drop --method or --basis")
+    if method is not None and method not in METHODS:
         raise InverseError(f"--method {method}: choose from {', '.join(METHODS)}")
     if alpha is not None and not (math.isfinite(alpha) and alpha >= 0):
         raise InverseError(f"--alpha {alpha:g}: the regularisation weight must be a finite number ≥ 0")
@@ -141,26 +147,42 @@ def check_options(alpha, max_iterations, method):
 
 
 def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation=False, alpha=None,
-                 max_iterations=200, resume=False, method="lbfgs", comm=MPI.COMM_WORLD) -> dict:
+                 max_iterations=200, resume=False, method=None, basis="none", modes=None, tangent_solver="direct",
+                 comm=MPI.COMM_WORLD) -> dict:
     """Fit the cell-surface displacement of ``case`` and the stage drift to
     the beads of ``beads_path`` (module docstring) with the optimiser
-    ``method`` (:data:`METHODS`); returns the results."""
-    check_options(alpha, max_iterations, method)
+    ``method`` (:data:`METHODS`, None: the first), or in the surface basis
+    ``basis`` with ``modes`` per component (:mod:`.surface_basis`, its
+    tangent-linear solves by ``tangent_solver``); returns the results."""
+    check_options(alpha, max_iterations, method, basis, modes)
+    if basis == "none":
+        method = method or next(iter(METHODS))
     out = Path(out)
     beads, names, counts = load(case, beads_path, units, case_units, (), rotation, control="field")
-    key = checkpoint.fingerprint(case, beads, {"rotation": rotation, "alpha": alpha})
+    key = checkpoint.fingerprint(case, beads, {"rotation": rotation, "alpha": alpha, **(
+        {"basis": basis, "modes": modes} if basis != "none" else {})})
     where = checkpoint.path_for(out)
     if resume:
         agree(comm, lambda: checkpoint.check(where, key), root_only=True)
     results = {"case": case.parameters(), "control": "field", "beads_file": str(beads_path), "length_unit": beads.unit,
-               "bead_counts": counts, "method": method, "status": "running"}
+               "bead_counts": counts, "method": method or "least-squares (Gauss–Newton, trf) in the modes",
+               "status": "running"}
 
     def body(work):
         model = FieldModel(case, beads.x, rotation=rotation, comm=comm)
         try:
             used = drop_outside_mesh(model, beads, counts)
-            _continue(model, in_model_units(used, model.R), used, alpha, max_iterations, METHODS[method],
-                      resume, key, where, results, work, comm)
+            if basis == "none":
+                fit, modal = METHODS[method], None
+            else:
+                modal = SurfaceBasis(model, Controls(model), modes)
+                fit = functools.partial(fit_modal, basis=modal, tangent_solver=tangent_solver)
+                results["basis"] = modal.summary()
+            _continue(model, in_model_units(used, model.R), used, alpha, max_iterations, fit, resume, key, where,
+                      results, work, comm)
+            if modal is not None:
+                results["basis"]["truncation"] = truncation_check(model, modal, in_model_units(used, model.R),
+                                                                  results, tangent_solver)
         finally:
             model.destroy()
 
@@ -177,7 +199,8 @@ def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, wher
     controls = Controls(model)
     coordinates = controls.coordinates()
     m_start = model.affine(model.case.contraction)
-    target = TAU * scaled.u.size if scaled.sigma is not None else None
+    tau = discrepancy_factor(scaled.u.size) if scaled.sigma is not None else None
+    target = tau * scaled.u.size if tau is not None else None
     nd = len(model.nuisance)
     results.update(dofs=model.problem.dofs(), control_dofs=controls.size, drift_parameters=list(model.nuisance))
     if resume:
@@ -191,7 +214,7 @@ def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, wher
         unit = model.regularisation(model.G["epsilon_a"] + model.G["epsilon_b"])
         alpha0 = first_weight(model.terms(m_start, scaled)[0], unit) if alpha is None else alpha
     log.info("[%s] field control: %d beads, %d control DOFs, %s", name, len(scaled), controls.size,
-             "α given" if alpha is not None else f"α by the discrepancy principle (τ = {TAU:g})"
+             "α given" if alpha is not None else f"α by the discrepancy principle (τ = {tau:.4g})"
              if target is not None else "α by the L-curve")
 
     writer = checkpoint.Writer(where, coordinates, comm, history if resume else None)
@@ -237,7 +260,7 @@ def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, wher
         save(None, np.zeros(0), np.zeros(0))
         log.info("[%s] α = %.4g: χ² = %.6g, ∫|∇m|² = %.4g after %d iterations", name, a, entry["chi2"],
                  entry["regularisation"], entry["iterations"])
-    chosen, criterion = choose(path, target, alpha)
+    chosen, criterion = choose(path, target, alpha, tau)
     a = path[chosen]["alpha"]
     log.info("[%s] chosen α = %.4g: %s", name, a, criterion)
     m, d = controls.scatter(ms[chosen], m_start), np.asarray(drifts[chosen])
@@ -250,7 +273,7 @@ def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, wher
     forces, traction, summary = surface_forces(model.problem)
     results.update(
         status="converged",
-        alpha={"value": a, "criterion": criterion, "tau": TAU if target is not None else None,
+        alpha={"value": a, "criterion": criterion, "tau": tau,
                "target_chi2": target, "chosen_index": chosen, "path": path},
         drift=drift, misfit_history=history, chi2=path[chosen]["chi2"],
         rms_residual=float(np.sqrt(np.mean((residual**2).sum(axis=1)))),
@@ -267,3 +290,34 @@ def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, wher
         field_plots(work, results)
     log.info("[%s] drift %s; rms residual %.4g", name, ", ".join(f"{k} = {v:.4g}" for k, v in drift.items()),
              results["rms_residual"])
+
+
+def truncation_check(model, basis, scaled, results, tangent_solver) -> dict:
+    """The fit at the chosen α again with twice the modes per component
+    (:mod:`.surface_basis`), from the chosen fit: the relative L²(Γ) change
+    of m, |c_2K − c_K| / |c_K| in the M-orthonormal nested bases, and the
+    changes of χ² and of the contractility."""
+    chosen = results["alpha"]["path"][results["alpha"]["chosen_index"]]
+    controls = basis.controls
+    m = controls.scatter(np.asarray(results["surface_displacement"]["value"]) / model.R,
+                         np.zeros_like(model.g.x.array))
+    drift = np.array([results["drift"][k] / (model.R if k.startswith("t_") else 1.0) for k in model.nuisance])
+    before = dict(model.counts)
+    model.alpha = results["alpha"]["value"]
+    c = basis.coefficients(m, doubled=True)
+    try:
+        fitted = fit_modal(model, scaled, m, drift, basis=basis, doubled=True, tangent_solver=tangent_solver)
+    except ForwardFailure as exc:
+        log.warning("[%s] the truncation check failed: %s", model.case.name, exc)
+        return {"error": str(exc)}
+    change = float(np.linalg.norm(fitted["coefficients"] - c) / max(np.linalg.norm(c), np.finfo(float).tiny))
+    contractility = tractions.surface_forces(model.problem, "cell").summary()["contractility"]
+    out = {"modes": int(len(fitted["coefficients"])), "relative_change_m": change,
+           "chi2": 2 * fitted["data"], "chi2_with_K": chosen["chi2"],
+           "contractility_relative_change": float(contractility / results["tractions"]["contractility"] - 1),
+           "iterations": fitted["iterations"],
+           "counts": {k: v - before.get(k, 0) for k, v in model.counts.items()}}
+    log.info("[%s] truncation check, %d modes against %d: m changes by %.3g (relative L²(Γ)), the contractility "
+             "by %.3g", model.case.name, out["modes"], results["basis"]["modes"], change,
+             out["contractility_relative_change"])
+    return out

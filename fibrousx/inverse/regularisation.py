@@ -3,7 +3,7 @@ warm-started continuation from large α to small.
 
 - Per-bead uncertainties given: the discrepancy principle, the α at which
   χ² = Σ_k |r_k/σ_k|² = τ N (N the number of displacement components,
-  τ = :data:`TAU`): α falls by :data:`STEP` until χ² ≤ τ N, then secant
+  τ = :func:`discrepancy_factor`): α falls by :data:`STEP` until χ² ≤ τ N, then secant
   steps in (log α, log χ²) between the bracketing weights until χ² is within
   :data:`DISCREPANCY_TOLERANCE` of τ N (at most :data:`REFINEMENTS`).  If
   χ² stops falling above τ N (the model cannot fit to the noise level:
@@ -30,8 +30,23 @@ from __future__ import annotations
 
 import numpy as np
 
-#: The discrepancy principle's factor: χ² = τ N at the chosen α.
-TAU = 1.0
+
+
+def discrepancy_factor(n) -> float:
+    """The discrepancy principle's factor τ for ``n`` data, χ² = τ N at the
+    chosen α: τ = 1 + 2√(2/N), the upper 2σ point of χ²_N / N (mean 1,
+    variance 2/N).  The principle needs τ > 1 (Morozov 1966; Engl, Hanke
+    and Neubauer, Regularization of Inverse Problems, 1996, Sec. 4.3, where
+    the choice ‖r‖ ≤ τδ with τ > 1 is what makes the regularised solution
+    converge as the noise vanishes): at τ = 1 a draw whose χ²/N lies above 1
+    (one in two) cannot be fitted to its own level, and every noisy row of
+    the README's table fell back to the L-curve at χ²/N 1.006–1.036 of the
+    draw; a factor within the draw's 2σ band reaches the target for about
+    97.7 % of draws (Vogel, Computational Methods for Inverse Problems,
+    2002, Sec. 7.3, on the discrepancy principle's slight over-smoothing
+    for τ > 1)."""
+    return 1.0 + 2.0 * np.sqrt(2.0 / n)
+
 #: Relative distance of χ² from τ N at which the discrepancy search stops.
 DISCREPANCY_TOLERANCE = 0.02
 #: Secant steps of the discrepancy search after the bracket.
@@ -150,16 +165,17 @@ def is_refinement(path, target):
     return target is not None and all(_bracket(path, target))
 
 
-def choose(path, target=None, fixed=None):
-    """(index into ``path`` of the chosen α, the criterion in words)."""
+def choose(path, target=None, fixed=None, tau=1.0):
+    """(index into ``path`` of the chosen α, the criterion in words; ``tau``
+    the discrepancy factor of ``target`` = τ N)."""
     if fixed is not None:
         return 0, f"given (--alpha {fixed:g})"
     if target is not None:
         above, below = _bracket(path, target)
         if below is not None:
             best = _closest(path, target)
-            return path.index(best), (f"discrepancy principle: χ² = τ N with τ = {TAU:g}, N = "
-                                      f"{target / TAU:g} (χ² = {best['chi2']:.4g} at the chosen α)")
+            return path.index(best), (f"discrepancy principle: χ² = τ N with τ = {tau:.4g}, N = "
+                                      f"{target / tau:.0f} (χ² = {best['chi2']:.4g} at the chosen α)")
     t, k = curvature(path)
     order = sorted(range(len(path)), key=lambda i: path[i]["alpha"])
     inner = range(1, len(order) - 1) if len(order) >= 3 else range(len(order))

@@ -48,10 +48,12 @@ which least_squares shrinks its trust region (more than
 
 from __future__ import annotations
 
+import functools
 import math
 
 import dolfinx.fem.petsc
 import numpy as np
+import ufl
 from petsc4py import PETSc
 
 from fibrousx import compat
@@ -149,7 +151,6 @@ class SurfaceBasis:
         self.available = [len(mu) for _, _, mu, _ in found]
         self._values = [mu for *_, mu, _ in found]
         self._vectors = [phi for *_, phi in found]
-        self._mass = M  # on rank 0
 
     def select(self, doubled=False):
         """(Φ (global control DOFs × modes), μ) of the K modes per component
@@ -163,8 +164,19 @@ class SurfaceBasis:
     def coefficients(self, m, doubled=False):
         """c = Φᵀ M m of a DOF array m: its M-orthogonal projection onto the basis."""
         phi, _ = self.select(doubled)
-        v = self.controls.gather(m)
-        return self.controls.comm.bcast(phi.T @ (self._mass @ v) if self._mass is not None else None, root=0)
+        return phi.T @ self.mass_times(self.controls.gather(m))
+
+    @functools.cached_property
+    def _mass_action(self):
+        f = dolfinx.fem.Function(self.model.problem.V)
+        return f, compat.form(ufl.action(self.model._mass_form, f))
+
+    def mass_times(self, values):
+        """M v for a global control vector v (the surface mass on the control
+        DOFs, assembled as the mass form's action)."""
+        f, form = self._mass_action
+        f.x.array[:] = self.controls.scatter(values, np.zeros(len(f.x.array)))
+        return self.controls.gather(self.model._vector(form))
 
     def field(self, c, doubled=False):
         """m = Φ c as a DOF array (zero off the control DOFs)."""
