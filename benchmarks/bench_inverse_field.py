@@ -106,8 +106,8 @@ def main():
     ref = res["forward_solve_from_rest"]
     say(f"one forward solve from rest: {ref['jacobian_assemblies']} Jacobian assemblies, "
         f"{ref['linear_solves']} linear solves, {ref['newton_iterations']} Newton iterations")
-    say(f"{'alpha':>10} {'J':>10} {'chi2/N':>8} {'iters':>6} {'fwd':>5} {'Newton':>6} {'J asm':>6} {'lin':>6} {'tang':>5} "
-        f"{'adj':>5} {'Hv':>5} {'J asm/fwd':>9} {'lin/fwd':>8} {'s':>7} {'MB':>6}")
+    say(f"{'alpha':>10} {'J':>10} {'chi2/N':>8} {'iters':>6} {'fwd':>5} {'Newton':>6} {'J asm':>6} {'lin':>6} "
+        f"{'tang':>5} {'adj':>5} {'Hv':>5} {'J asm/fwd':>9} {'lin/fwd':>8} {'s':>7} {'MB':>6}")
     n = 3 * res["bead_counts"]["used"]
     for e in res["alpha"]["path"]:
         c = e["counts"]
@@ -128,18 +128,20 @@ def main():
     exact.solve(TRUTH)
     contractility = tractions.surface_forces(exact.problem, "cell").summary()["contractility"]
     exact.destroy()
-    say(f"surface displacement against the truth: relative ℓ² error {error:.4g}; contractility "
-        f"{res['tractions']['contractility']:.5g} against {contractility:.5g} ({res['tractions']['contractility'] / contractility - 1:+.3%})")
+    found = res["tractions"]["contractility"]
+    say(f"surface displacement against the truth: relative ℓ² error {error:.4g}; contractility {found:.5g} against "
+        f"{contractility:.5g} ({found / contractility - 1:+.3%})")
     if "basis" in res:
         b = res["basis"]
         t = b["truncation"]
-        say(f"basis: {b['modes']} modes {b['modes_per_component']} (bead spacing {b['bead_spacing']:.3g}, shortest "
-            f"wavelength {b['shortest_wavelength']:.3g}); truncation check with {t['modes']} modes: m changes by "
-            f"{t['relative_change_m']:.3g}, χ² {t['chi2_with_K']:.6g} → {t['chi2']:.6g}, contractility by "
+        say(f"basis: {b['modes']} modes {b['modes_per_component']} (bead spacing {b['bead_spacing']:.3g}, "
+            f"shortest wavelength {b['shortest_wavelength']:.3g}); truncation check with {t['modes']} modes: m "
+            f"changes by {t['relative_change_m']:.3g}, χ² {t['chi2_with_K']:.6g} → {t['chi2']:.6g}, contractility by "
             f"{t['contractility_relative_change']:+.3g} ({t['iterations']} iterations, "
             f"{t['counts'].get('tangent_solves', 0)} tangent solves)")
     if comm.rank == 0:
-        (folder / "summary.json").write_text(json.dumps({k: res.get(k) for k in ("alpha", "cost", "dofs", "basis")}, default=str))
+        (folder / "summary.json").write_text(json.dumps({k: res.get(k) for k in ("alpha", "cost", "dofs", "basis")},
+                                                        default=str))
         say(f"results: {folder / 'out'}")
     return 0
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 from test_inverse import TRUTH, case, shell
-from test_inverse_field import TOML, bead_file, data, invert, surface_error  # noqa: F401 (data: a fixture)
-from test_inverse_gn import ALPHA, noisy_beads, smooth
+from test_inverse_field import data, invert, surface_error  # noqa: F401 (data: a fixture)
+from test_inverse_gn import ALPHA, noisy_beads, refused, smooth
 
 
 @pytest.mark.mpi
@@ -34,7 +34,7 @@ def test_modes_are_mass_orthonormal_and_diagonalise_the_regulariser():
     reg = model.regularisation(basis.field(c, doubled=True))
     print("modes", basis.per_component, basis.spacing, mu, np.abs(gram - np.eye(len(mu))).max(),
           reg / (0.5 * np.sum(mu * c * c)) - 1)
-    assert np.abs(gram - np.eye(len(mu))).max() < 1e-12  # measured 1.1e-15 (1 rank), tolerance 1e-12
+    assert np.abs(gram - np.eye(len(mu))).max() < 1e-12  # measured 1.2e-15 (1 and 2 ranks), tolerance 1e-12
     assert reg == pytest.approx(0.5 * np.sum(mu * c * c), rel=1e-12)  # measured 4e-16, tolerance 1e-12
     assert np.all(mu >= 0) and np.all(np.diff(mu[:basis.available[0]]) >= 0)
     K = basis.per_component[0]
@@ -165,12 +165,4 @@ def test_command_line_with_the_basis(data, tmp_path):  # noqa: F811
     (["--modes", "4"], "--modes belongs to the field control"),
 ])
 def test_bad_basis_options_are_one_sentence_before_any_solve(tmp_path, capsys, flags, message):
-    from fibrousx.cli import main
-
-    (tmp_path / "case.toml").write_text(TOML)
-    x = shell(40)
-    code = main(["invert", str(tmp_path / "case.toml"), "--beads", bead_file(tmp_path / "b.csv", x, 0 * x),
-                 "--out", str(tmp_path / "out"), *flags])
-    err = capsys.readouterr().err
-    assert code == 2 and message in err and err.count("\n") == 1, err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.csv", "case.toml"]  # nothing written
+    refused(tmp_path, capsys, flags, message)

@@ -128,6 +128,11 @@ def test_gauss_newton_two_ranks_equal_one(data):  # noqa: F811
     (["--method", "gauss-newton"], "--method belongs to the field control: add --control field"),
 ])
 def test_bad_method_is_one_sentence_before_any_solve(tmp_path, capsys, flags, message):
+    refused(tmp_path, capsys, flags, message)
+
+
+def refused(tmp_path, capsys, flags, message):
+    """``fibrousx invert`` with ``flags`` on 40 beads: exit 2, ``message`` in one line, nothing written."""
     from fibrousx.cli import main
 
     (tmp_path / "case.toml").write_text(TOML)

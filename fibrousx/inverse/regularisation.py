@@ -31,7 +31,6 @@ from __future__ import annotations
 import numpy as np
 
 
-
 def discrepancy_factor(n) -> float:
     """The discrepancy principle's factor τ for ``n`` data, χ² = τ N at the
     chosen α: τ = 1 + 2√(2/N), the upper 2σ point of χ²_N / N (mean 1,
