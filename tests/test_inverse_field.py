@@ -91,7 +91,7 @@ def invert(tmp_path, x, u, *flags, sigma=None, out="out"):
 
 
 def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
-    """1 % noise with σ given, Gauss–Newton: the chosen α gives χ² ≈ N (τ = 1); the
+    """1 % noise with σ given, Gauss–Newton: the chosen α gives χ² ≈ τ N (τ = 1 + 2√(2/N)); the
     surface displacement within 10 % (relative L²(Γ), the issue's bound), the
     drift recovered; the folder holds the fields, the plots, a solution
     file that `fibrousx sample` reads (its values on Γ are the recovered m)."""
@@ -106,12 +106,18 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
     error = surface_error(res)
     print("surface error", error, "drift", res["drift"], "cost", res["cost"], res["cost_in_forward_solves"])
     assert "discrepancy principle" in res["alpha"]["criterion"]
-    assert abs(res["chi2"] / u.size - 1) < 0.02  # measured 0.0054 after 3 weights; the search stops within 0.02
-    assert error < 0.067  # measured 0.022 (L-BFGS-B and Gauss–Newton alike; the issue asks 0.10), tolerance 0.067
+    tau = 1 + 2 * np.sqrt(2 / u.size)
+    assert res["alpha"]["tau"] == pytest.approx(tau)
+    # measured (τ = 1.115) 0.0198 after 2 weights, the first chosen (τ = 1: 0.0054 after 3); the search stops
+    # within 0.02
+    assert abs(res["chi2"] / (tau * u.size) - 1) < 0.02
+    # measured 0.062 at τ = 1.115, α = 6.75e3 (at τ = 1: 0.022, α = 2.1e3, L-BFGS-B and Gauss–Newton alike; the
+    # larger τ over-smooths), tolerance the issue's 0.10
+    assert error < 0.10
     drift_error = np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max()
-    assert drift_error < 9e-4  # measured 3.0e-4 (of |t| ≤ 0.03 R), tolerance 9e-4
-    # measured (Gauss–Newton, 7 + 8 + 7 iterations) 94 Jacobian assemblies, 1086 linear solves: 3.8 and 37 forward
-    # solves from rest, for 3 weights (L-BFGS-B: 620 and 1118, 25 and 39); tolerances 11 and 110
+    assert drift_error < 9e-4  # measured 6.2e-5 (τ = 1.115; 3.0e-4 at τ = 1; of |t| ≤ 0.03 R), tolerance 9e-4
+    # measured (Gauss–Newton, τ = 1.115: 7 + 8 iterations) 76 Jacobian assemblies, 748 linear solves: 3.0 and 26
+    # forward solves from rest, for 2 weights (τ = 1: 3 weights, 3.8 and 37; L-BFGS-B 25 and 39); tolerances 11, 110
     assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 11
     assert res["cost_in_forward_solves"]["linear_solves"] < 110
     for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
