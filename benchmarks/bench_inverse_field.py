@@ -8,9 +8,9 @@ of each weight).
     stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --beads 300 --alpha 100 --max-iterations 5  # small
     stack/run mpirun -n 2 python3 benchmarks/bench_inverse_field.py --h 0.1 --h-max 0.5 --beads 2000  # ≈ 50 000 DOFs
     stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --alpha 1e-3      # one fixed weight
-    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --method gauss-newton  # the other optimiser
-    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --basis laplace-beltrami [--modes K] \
-        [--tangent-solver iterative]  # Laplace–Beltrami modes, Gauss–Newton (fibrousx.inverse.surface_basis)
+    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 [--modes K] [--tangent-solver iterative]
+        # the default: Laplace–Beltrami modes by Gauss–Newton (fibrousx.inverse.surface_basis)
+    stack/run python3 benchmarks/bench_inverse_field.py --h 0.4 --method lbfgs|gauss-newton  # every surface DOF
 
 (inversion meshes: h 0.4 → 3 711 DOFs; h 0.1 with h_max 0.6 → 32 994, with 0.45 → 62 250.)
 The 3D octant (OctantCell, L = 6 R) of a prolate spheroid (α = 0.4),
@@ -67,7 +67,7 @@ def main():
     p.add_argument("--alpha", type=float, help="a fixed weight (default: the discrepancy principle)")
     p.add_argument("--max-iterations", type=int, default=200)
     p.add_argument("--method", help="lbfgs (default) or gauss-newton (the full field control)")
-    p.add_argument("--basis", default="none", help="none (default) or laplace-beltrami")
+    p.add_argument("--basis", help="laplace-beltrami (the default unless --method) or none")
     p.add_argument("--modes", type=int, help="modes per component (default: the bead-spacing rule)")
     p.add_argument("--tangent-solver", default="direct", help="with a basis: direct (MUMPS LU, default) or "
                    "iterative (the Newton solver's KSP)")

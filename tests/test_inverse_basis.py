@@ -128,7 +128,7 @@ def test_modal_fit_two_ranks_equal_one(data):  # noqa: F811
 
 
 def test_command_line_with_the_basis(data, tmp_path):  # noqa: F811
-    """``--basis laplace-beltrami``: the discrepancy principle (τ = 1 +
+    """``--basis laplace-beltrami`` (the default): the discrepancy principle (τ = 1 +
     2√(2/N)) by the modal fit; the surface displacement within the issue's
     10 %, the drift recovered; results.json holds the basis (modes, rule)
     and its truncation check (2K modes at the chosen α)."""
@@ -158,7 +158,8 @@ def test_command_line_with_the_basis(data, tmp_path):  # noqa: F811
 @pytest.mark.parametrize("flags, message", [
     (["--control", "field", "--basis", "fourier"], "--basis fourier: choose from none, laplace-beltrami"),
     (["--control", "field", "--basis", "laplace-beltrami", "--modes", "0"], "--modes 0: give a whole number ≥ 1"),
-    (["--control", "field", "--modes", "5"], "--modes 5: the modes belong to a surface basis"),
+    (["--control", "field", "--basis", "none", "--modes", "5"], "--modes 5: the modes belong to a surface basis"),
+    (["--control", "field", "--method", "lbfgs", "--modes", "5"], "--modes 5: the modes belong to a surface basis"),
     (["--control", "field", "--basis", "laplace-beltrami", "--method", "lbfgs"],
      "--method lbfgs: a surface basis is fitted by Gauss–Newton"),
     (["--basis", "laplace-beltrami"], "--basis belongs to the field control: add --control field"),

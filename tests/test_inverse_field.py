@@ -126,7 +126,8 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
 
 def test_l_curve_without_uncertainties(data, tmp_path):
     """No σ: α at the L-curve's corner, from a continuation that ends on
-    χ²'s plateau; the surface displacement within 10 % at 1 % noise."""
+    χ²'s plateau (the default, the Laplace–Beltrami basis); the surface
+    displacement within 10 % at 1 % noise."""
     x, u = data
     noisy = u + 0.01 * np.abs(u).max() * np.random.default_rng(3).standard_normal(u.shape)
     code, res = invert(tmp_path, x, noisy)
@@ -138,7 +139,9 @@ def test_l_curve_without_uncertainties(data, tmp_path):
     print("surface error", error)
     alphas = sorted(e["alpha"] for e in path)
     assert res["alpha"]["criterion"].startswith("L-curve") and alphas[0] < res["alpha"]["value"] < alphas[-1]
-    assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd; both optimisers), tolerance 0.08
+    # measured 0.030 with the default Laplace–Beltrami basis (7 modes; 5 weights, the corner at the 4th); on every
+    # control DOF 0.027 (the corner at the 3rd; L-BFGS-B and Gauss–Newton), tolerance 0.08
+    assert error < 0.08
 
 
 # the optimiser, the gradient at which the run is interrupted, the fewest iterations in all, tolerances on m (of

@@ -28,10 +28,11 @@ def add_arguments(parser):
                         "discrepancy principle with per-bead uncertainties, else the L-curve)")
     parser.add_argument("--max-iterations", type=int, default=200, help="field control: optimiser iterations per "
                         "weight (default 200)")
-    parser.add_argument("--method", help="field control: the optimiser, lbfgs (L-BFGS-B, the default) or "
-                        "gauss-newton (trust-region Gauss-Newton-CG)")
-    parser.add_argument("--basis", help="field control: none (every cell-surface DOF a control, the default) or "
-                        "laplace-beltrami (the surface's Laplace-Beltrami modes, fitted by Gauss-Newton)")
+    parser.add_argument("--method", help="field control on every cell-surface DOF (--basis none): the optimiser, "
+                        "lbfgs (L-BFGS-B, the default) or gauss-newton (trust-region Gauss-Newton-CG)")
+    parser.add_argument("--basis", help="field control: laplace-beltrami (the surface's Laplace-Beltrami modes, "
+                        "fitted by Gauss-Newton; the default unless --method) or none (every cell-surface DOF a "
+                        "control, fitted by --method)")
     parser.add_argument("--modes", type=int, help="field control with --basis laplace-beltrami: modes per "
                         "displacement component (default: those of wavelength at least the bead spacing)")
     parser.add_argument("--resume", action="store_true", help="field control: continue an interrupted inversion "

@@ -204,7 +204,7 @@ def main(args):
                             "displacement and the drift only; use --control parametric")
         results = invert_field(case, args.beads, out, units=args.units, case_units=args.case_units,
                                rotation=args.rotation, alpha=args.alpha, max_iterations=args.max_iterations,
-                               resume=args.resume, method=args.method, basis=args.basis or "none",
+                               resume=args.resume, method=args.method, basis=args.basis,
                                modes=args.modes)
     else:
         for flag, given in (("--alpha", args.alpha is not None), ("--resume", args.resume),

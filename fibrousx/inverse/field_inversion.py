@@ -1,8 +1,11 @@
 """One field inversion end to end (``fibrousx invert --control field``):
 the cell-surface displacement and the stage drift from the beads
-(:mod:`.field`; the optimiser L-BFGS-B, :func:`.field.fit_field`, the
-default, or Gauss–Newton, :mod:`.gauss_newton`), the regularisation weight by continuation
-(:mod:`.regularisation`), checkpointed every iteration (:mod:`.checkpoint`).
+(:mod:`.field`), by default in the surface's Laplace–Beltrami modes by
+Gauss–Newton (:mod:`.surface_basis`, with its truncation check), or on
+every control DOF by L-BFGS-B (:func:`.field.fit_field`) or Gauss–Newton
+(:mod:`.gauss_newton`) with ``--method``; the regularisation weight by
+continuation (:mod:`.regularisation`), checkpointed every iteration
+(:mod:`.checkpoint`).
 
 The output folder follows :func:`fibrousx.inverse.command.in_folder` (a
 hidden working folder that replaces it at the end; a forward solve that
@@ -56,7 +59,7 @@ log = logging.getLogger(__name__)
 
 #: What a field inversion writes into its folder.
 FILES = (*PARAMETRIC_FILES, "lcurve.png", "misfit.png", "tractions.bp")
-#: The optimisers of ``--method``, the first the default: on the 3D octant
+#: The optimisers of ``--method`` (``--basis none``), the first the default: on the 3D octant
 #: (benchmarks/bench_inverse_field.py, 3 711 DOFs, α = 100), where GAMG's
 #: linear solves cost more than the Jacobian assemblies, Gauss–Newton needed
 #: about 1.5 times L-BFGS-B's linear solves to reach its J (200 iterations);
@@ -133,9 +136,12 @@ def peak_memory_mb(comm) -> float:
     return comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024
 
 
-def check_options(alpha, max_iterations, method, basis="none", modes=None):
-    check_modes(basis, modes)
-    if basis != "none" and method is not None:
+def check_options(alpha, max_iterations, method, basis=None, modes=None):
+    if basis is not None:
+        check_modes(basis, modes)
+    elif modes is not None:
+        check_modes("none" if method is not None else "laplace-beltrami", modes)
+    if basis not in (None, "none") and method is not None:
         raise InverseError(f"--method {method}: a surface basis is fitted by Gauss–Newton in its modes "
                            "(scipy's least_squares); drop --method or --basis")
     if method is not None and method not in METHODS:
@@ -147,14 +153,17 @@ def check_options(alpha, max_iterations, method, basis="none", modes=None):
 
 
 def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation=False, alpha=None,
-                 max_iterations=200, resume=False, method=None, basis="none", modes=None, tangent_solver="direct",
+                 max_iterations=200, resume=False, method=None, basis=None, modes=None, tangent_solver="direct",
                  comm=MPI.COMM_WORLD) -> dict:
     """Fit the cell-surface displacement of ``case`` and the stage drift to
     the beads of ``beads_path`` (module docstring) with the optimiser
-    ``method`` (:data:`METHODS`, None: the first), or in the surface basis
-    ``basis`` with ``modes`` per component (:mod:`.surface_basis`, its
-    tangent-linear solves by ``tangent_solver``); returns the results."""
+    ``method`` (:data:`METHODS`) on every control DOF (``basis`` "none"),
+    or in the surface basis ``basis`` with ``modes`` per component
+    (:mod:`.surface_basis`, its tangent-linear solves by ``tangent_solver``);
+    by default the Laplace–Beltrami basis unless a ``method`` is given;
+    returns the results."""
     check_options(alpha, max_iterations, method, basis, modes)
+    basis = basis or ("none" if method is not None else "laplace-beltrami")
     if basis == "none":
         method = method or next(iter(METHODS))
     out = Path(out)

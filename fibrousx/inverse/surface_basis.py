@@ -43,7 +43,9 @@ once per iterate; ``"iterative"``: the Newton solver's own KSP, CG + GAMG in
 Newton from the last converged state (tangent predictor), without load
 stepping; one whose forward solve fails gets a non-finite residual, on
 which least_squares shrinks its trust region (more than
-:data:`~.field.MAX_FAILED_TRIALS` in a row end the fit).
+:data:`~.field.MAX_FAILED_TRIALS` in a row end the fit at the last
+accepted iterate, reported as not converged: seen with beads that do not
+move, where the forward solves' relative tests cannot be met).
 """
 
 from __future__ import annotations
@@ -205,6 +207,11 @@ def direct_solver(model):
     return ksp
 
 
+class _Stalled(Exception):
+    """More than MAX_FAILED_TRIALS trial points in a row whose forward solve
+    failed: the fit ends at the last accepted iterate."""
+
+
 class ModalMisfit:
     """F(c, t, ω) (module docstring) at the model's α and its Jacobian, for
     scipy.optimize.least_squares; keeps the converged states of the last
@@ -239,8 +246,10 @@ class ModalMisfit:
             r = (model.predicted(m, d) - self.beads.u) * self.weight
         except ForwardFailure as exc:
             self.failed += 1
-            if self.first or self.failed > MAX_FAILED_TRIALS:
+            if self.first:
                 raise
+            if self.failed > MAX_FAILED_TRIALS:
+                raise _Stalled(str(exc)) from None
             model.counts["failed_trials"] = model.counts.get("failed_trials", 0) + 1
             if self.log:
                 self.log(f"a trial step failed ({exc}); the trust region shrinks")
@@ -272,6 +281,7 @@ class ModalMisfit:
         top = np.column_stack([*columns, drift]) if n else drift
         bottom = np.hstack([np.diag(self.root), np.zeros((n, self.nd))])
         self.record(x)
+        self.accepted = x.copy()
         return np.vstack([top, bottom])
 
     def terms(self, x):
@@ -298,7 +308,7 @@ def fit_modal(model, beads, m0=None, drift0=None, max_iterations=200, log=None, 
     amplitudes and the drift by scipy's least_squares (trf); the arguments
     and the result as :func:`fibrousx.inverse.field.fit_field`'s (``m0``
     projected onto the basis), with the amplitudes (``coefficients``)."""
-    from scipy.optimize import least_squares
+    from scipy.optimize import OptimizeResult, least_squares
 
     if tangent_solver not in TANGENT_SOLVERS:
         raise InverseError(f"tangent solver {tangent_solver!r}: choose from {', '.join(TANGENT_SOLVERS)}")
@@ -309,6 +319,11 @@ def fit_modal(model, beads, m0=None, drift0=None, max_iterations=200, log=None, 
     try:
         sol = least_squares(misfit.residuals, misfit.x0, jac=misfit.jacobian, method="trf", tr_solver="exact",
                             ftol=FTOL, xtol=XTOL, gtol=GTOL, max_nfev=max_iterations)
+    except _Stalled as exc:
+        sol = OptimizeResult(x=misfit.accepted, njev=len(misfit.history), status=0, message=(
+            f"{MAX_FAILED_TRIALS + 1} trial steps in a row failed (the last: {exc}); the last iterate stands"))
+        if log:
+            log(sol.message)
     finally:
         if model.linear_solver is not saved:
             model.linear_solver.destroy()
