@@ -66,7 +66,9 @@ def test_hessian_product_against_finite_differences_of_the_gradient():
     y = np.random.default_rng(5).standard_normal((len(x), 3))
     left, right = float(np.sum(model.tangent(v) * y)), inner(model.problem.V, v, model.adjoint(y))
     print("dot product", left, right, abs(left - right) / abs(left))
-    assert abs(left - right) < 3e-15 * abs(left)  # measured 5.6e-16, 9.3e-16 (1, 2 ranks; LU), tolerance 3e-15
+    # measured 5.6e-16 (1 rank), and from run to run 1.1e-15, 3.3e-15, 4.1e-15 on 2 ranks (MUMPS's parallel LU;
+    # the former tolerance 3e-15 failed 2 of 10 runs), tolerance 1.2e-14
+    assert abs(left - right) < 1.2e-14 * abs(left)
     model.destroy()
 
 
