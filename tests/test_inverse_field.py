@@ -148,25 +148,31 @@ def test_l_curve_without_uncertainties(data, tmp_path):
 # its largest value) and χ² (relative): L-BFGS restarts from the checkpoint's m without its memory, so both
 # minima agree to the optimiser's tolerance only. Measured: L-BFGS 8.6e-6, 9.4e-6 and 1.8e-6, 4.1e-7 (two runs);
 # 1.1e-5, 1.5e-6 (a third run); Gauss–Newton, whose stopping test is relative to the first gradient of each start,
-# 1.6e-5 and 7.2e-7.
+# 1.6e-5 and 7.2e-7; the Laplace–Beltrami basis (interrupted at a tangent solve, the 3rd iteration's first; 7
+# iterations in all, 6 uninterrupted) 3.0e-16 and 5.7e-16: the restart reaches the same Gauss–Newton fixed point to
+# round-off; tolerances 1e-14 (a few ulps of the forward solves' round-off).
 @pytest.mark.parametrize("method, interrupt, fewest, m_tolerance, chi2_tolerance", [
     ("lbfgs", 12, 10, 3e-5, 5e-6),
     ("gauss-newton", 4, 5, 5e-5, 2.2e-6),
+    ("laplace-beltrami", 15, 6, 1e-14, 1e-14),
 ])
 def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method, interrupt, fewest, m_tolerance,
                                              chi2_tolerance):
-    """An inversion interrupted at a gradient leaves a checkpoint and no
-    results folder; --resume ends where an uninterrupted run ends."""
+    """An inversion interrupted at a gradient (a tangent solve in the
+    basis) leaves a checkpoint and no results folder; --resume ends where
+    an uninterrupted run ends."""
     from fibrousx.inverse import checkpoint
     from fibrousx.inverse.field import FieldModel
 
     x, u = data
     sigma = 0.01 * np.abs(u).max()
     noisy = u + sigma * np.random.default_rng(4).standard_normal(u.shape)
-    flags = ["--alpha", "700", "--method", method]
+    modal = method == "laplace-beltrami"
+    flags = ["--alpha", "700", "--basis" if modal else "--method", method]
     code, whole = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="whole")
     assert code == 0
-    original, calls = FieldModel.gradient, [0]
+    where = "tangent" if modal else "gradient"
+    original, calls = getattr(FieldModel, where), [0]
 
     def interrupted(self, *args):
         calls[0] += 1
@@ -174,12 +180,12 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method
             raise KeyboardInterrupt
         return original(self, *args)
 
-    monkeypatch.setattr(FieldModel, "gradient", interrupted)
+    monkeypatch.setattr(FieldModel, where, interrupted)
     code, _ = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="part")
     assert code == 130 and not (tmp_path / "part").exists()
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".part")) == [
         ".part.checkpoint.history", ".part.checkpoint.npz"]
-    monkeypatch.setattr(FieldModel, "gradient", original)
+    monkeypatch.setattr(FieldModel, where, original)
     code, resumed = invert(tmp_path, x, noisy, *flags, "--resume", sigma=sigma, out="part")
     assert code == 0 and not checkpoint.path_for(tmp_path / "part").exists()
     a, b = np.array(whole["surface_displacement"]["value"]), np.array(resumed["surface_displacement"]["value"])
