@@ -33,7 +33,10 @@ variables (:class:`ScaledMisfit`), on one global vector (:class:`Controls`:
 each rank's owned control DOFs gathered in rank order, the same iteration on
 every rank); :mod:`.gauss_newton` does so by Gauss–Newton with the
 tangent-linear and adjoint solves of :meth:`FieldModel.tangent` and
-:meth:`FieldModel.adjoint`; :mod:`.regularisation` chooses α.
+:meth:`FieldModel.adjoint`; :mod:`.surface_basis` fits m in the
+surface's Laplace–Beltrami modes (the default of ``fibrousx invert``) by
+Gauss–Newton with one tangent-linear solve per mode; :mod:`.regularisation`
+chooses α.
 """
 
 from __future__ import annotations
