@@ -52,7 +52,7 @@ from fibrousx.inverse.field import Controls, FieldModel, fit_field
 from fibrousx.inverse.gauss_newton import fit_gauss_newton
 from fibrousx.inverse.model import ForwardFailure, InverseError
 from fibrousx.inverse.regularisation import choose, discrepancy_factor, first_weight, is_refinement, next_weight
-from fibrousx.inverse.surface_basis import SurfaceBasis, check_modes, fit_modal
+from fibrousx.inverse.surface_basis import TANGENT_SOLVERS, SurfaceBasis, check_modes, fit_modal
 from fibrousx.run import agree, displacement_in_user_units, write_vtx
 
 log = logging.getLogger(__name__)
@@ -136,7 +136,9 @@ def peak_memory_mb(comm) -> float:
     return comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024
 
 
-def check_options(alpha, max_iterations, method, basis=None, modes=None):
+def check_options(alpha, max_iterations, method, basis=None, modes=None, tangent_solver="direct"):
+    if tangent_solver not in TANGENT_SOLVERS:
+        raise InverseError(f"tangent solver {tangent_solver!r}: choose from {', '.join(TANGENT_SOLVERS)}")
     if basis is not None:
         check_modes(basis, modes)
     elif modes is not None:
@@ -162,7 +164,7 @@ def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation
     (:mod:`.surface_basis`, its tangent-linear solves by ``tangent_solver``);
     by default the Laplace–Beltrami basis unless a ``method`` is given;
     returns the results."""
-    check_options(alpha, max_iterations, method, basis, modes)
+    check_options(alpha, max_iterations, method, basis, modes, tangent_solver)
     basis = basis or ("none" if method is not None else "laplace-beltrami")
     if basis == "none":
         method = method or next(iter(METHODS))

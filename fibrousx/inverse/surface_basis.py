@@ -310,8 +310,6 @@ def fit_modal(model, beads, m0=None, drift0=None, max_iterations=200, log=None, 
     projected onto the basis), with the amplitudes (``coefficients``)."""
     from scipy.optimize import OptimizeResult, least_squares
 
-    if tangent_solver not in TANGENT_SOLVERS:
-        raise InverseError(f"tangent solver {tangent_solver!r}: choose from {', '.join(TANGENT_SOLVERS)}")
     misfit = ModalMisfit(model, beads, basis, m0, drift0, doubled, log, on_iteration)
     saved = model.linear_solver
     if tangent_solver == "direct":
