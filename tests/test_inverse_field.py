@@ -91,7 +91,7 @@ def invert(tmp_path, x, u, *flags, sigma=None, out="out"):
 
 
 def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
-    """1 % noise with σ given, Gauss–Newton: the chosen α gives χ² ≈ N (τ = 1); the
+    """1 % noise with σ given, Gauss–Newton: the chosen α gives χ² ≈ τ N (τ = 1 + 2√(2/N)); the
     surface displacement within 10 % (relative L²(Γ), the issue's bound), the
     drift recovered; the folder holds the fields, the plots, a solution
     file that `fibrousx sample` reads (its values on Γ are the recovered m)."""
@@ -106,12 +106,18 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
     error = surface_error(res)
     print("surface error", error, "drift", res["drift"], "cost", res["cost"], res["cost_in_forward_solves"])
     assert "discrepancy principle" in res["alpha"]["criterion"]
-    assert abs(res["chi2"] / u.size - 1) < 0.02  # measured 0.0054 after 3 weights; the search stops within 0.02
-    assert error < 0.067  # measured 0.022 (L-BFGS-B and Gauss–Newton alike; the issue asks 0.10), tolerance 0.067
+    tau = 1 + 2 * np.sqrt(2 / u.size)
+    assert res["alpha"]["tau"] == pytest.approx(tau)
+    # measured (τ = 1.115) 0.0198 after 2 weights, the first chosen (τ = 1: 0.0054 after 3); the search stops
+    # within 0.02
+    assert abs(res["chi2"] / (tau * u.size) - 1) < 0.02
+    # measured 0.062 at τ = 1.115, α = 6.75e3 (at τ = 1: 0.022, α = 2.1e3, L-BFGS-B and Gauss–Newton alike; the
+    # larger τ over-smooths), tolerance the issue's 0.10
+    assert error < 0.10
     drift_error = np.abs(np.array([res["drift"][k] for k in ("t_x", "t_y", "t_z")]) - TRUTH[2:]).max()
-    assert drift_error < 9e-4  # measured 3.0e-4 (of |t| ≤ 0.03 R), tolerance 9e-4
-    # measured (Gauss–Newton, 7 + 8 + 7 iterations) 94 Jacobian assemblies, 1086 linear solves: 3.8 and 37 forward
-    # solves from rest, for 3 weights (L-BFGS-B: 620 and 1118, 25 and 39); tolerances 11 and 110
+    assert drift_error < 9e-4  # measured 6.2e-5 (τ = 1.115; 3.0e-4 at τ = 1; of |t| ≤ 0.03 R), tolerance 9e-4
+    # measured (Gauss–Newton, τ = 1.115: 7 + 8 iterations) 76 Jacobian assemblies, 748 linear solves: 3.0 and 26
+    # forward solves from rest, for 2 weights (τ = 1: 3 weights, 3.8 and 37; L-BFGS-B 25 and 39); tolerances 11, 110
     assert res["cost_in_forward_solves"]["jacobian_assemblies"] < 11
     assert res["cost_in_forward_solves"]["linear_solves"] < 110
     for f in ("lcurve.png", "misfit.png", "fit.png", "residuals.png", "solution.npz", "displacement.bp"):
@@ -120,7 +126,8 @@ def test_discrepancy_principle_recovers_surface_and_drift(data, tmp_path):
 
 def test_l_curve_without_uncertainties(data, tmp_path):
     """No σ: α at the L-curve's corner, from a continuation that ends on
-    χ²'s plateau; the surface displacement within 10 % at 1 % noise."""
+    χ²'s plateau (the default, the Laplace–Beltrami basis); the surface
+    displacement within 10 % at 1 % noise."""
     x, u = data
     noisy = u + 0.01 * np.abs(u).max() * np.random.default_rng(3).standard_normal(u.shape)
     code, res = invert(tmp_path, x, noisy)
@@ -132,32 +139,40 @@ def test_l_curve_without_uncertainties(data, tmp_path):
     print("surface error", error)
     alphas = sorted(e["alpha"] for e in path)
     assert res["alpha"]["criterion"].startswith("L-curve") and alphas[0] < res["alpha"]["value"] < alphas[-1]
-    assert error < 0.08  # measured 0.027 (5 weights, the corner at the 3rd; both optimisers), tolerance 0.08
+    # measured 0.030 with the default Laplace–Beltrami basis (7 modes; 5 weights, the corner at the 4th); on every
+    # control DOF 0.027 (the corner at the 3rd; L-BFGS-B and Gauss–Newton), tolerance 0.08
+    assert error < 0.08
 
 
 # the optimiser, the gradient at which the run is interrupted, the fewest iterations in all, tolerances on m (of
 # its largest value) and χ² (relative): L-BFGS restarts from the checkpoint's m without its memory, so both
 # minima agree to the optimiser's tolerance only. Measured: L-BFGS 8.6e-6, 9.4e-6 and 1.8e-6, 4.1e-7 (two runs);
 # 1.1e-5, 1.5e-6 (a third run); Gauss–Newton, whose stopping test is relative to the first gradient of each start,
-# 1.6e-5 and 7.2e-7.
+# 1.6e-5 and 7.2e-7; the Laplace–Beltrami basis (interrupted at a tangent solve, the 3rd iteration's first; 7
+# iterations in all, 6 uninterrupted) 3.0e-16 and 5.7e-16: the restart reaches the same Gauss–Newton fixed point to
+# round-off; tolerances 1e-14 (a few ulps of the forward solves' round-off).
 @pytest.mark.parametrize("method, interrupt, fewest, m_tolerance, chi2_tolerance", [
     ("lbfgs", 12, 10, 3e-5, 5e-6),
     ("gauss-newton", 4, 5, 5e-5, 2.2e-6),
+    ("laplace-beltrami", 15, 6, 1e-14, 1e-14),
 ])
 def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method, interrupt, fewest, m_tolerance,
                                              chi2_tolerance):
-    """An inversion interrupted at a gradient leaves a checkpoint and no
-    results folder; --resume ends where an uninterrupted run ends."""
+    """An inversion interrupted at a gradient (a tangent solve in the
+    basis) leaves a checkpoint and no results folder; --resume ends where
+    an uninterrupted run ends."""
     from fibrousx.inverse import checkpoint
     from fibrousx.inverse.field import FieldModel
 
     x, u = data
     sigma = 0.01 * np.abs(u).max()
     noisy = u + sigma * np.random.default_rng(4).standard_normal(u.shape)
-    flags = ["--alpha", "700", "--method", method]
+    modal = method == "laplace-beltrami"
+    flags = ["--alpha", "700", "--basis" if modal else "--method", method]
     code, whole = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="whole")
     assert code == 0
-    original, calls = FieldModel.gradient, [0]
+    where = "tangent" if modal else "gradient"
+    original, calls = getattr(FieldModel, where), [0]
 
     def interrupted(self, *args):
         calls[0] += 1
@@ -165,12 +180,12 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method
             raise KeyboardInterrupt
         return original(self, *args)
 
-    monkeypatch.setattr(FieldModel, "gradient", interrupted)
+    monkeypatch.setattr(FieldModel, where, interrupted)
     code, _ = invert(tmp_path, x, noisy, *flags, sigma=sigma, out="part")
     assert code == 130 and not (tmp_path / "part").exists()
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".part")) == [
         ".part.checkpoint.history", ".part.checkpoint.npz"]
-    monkeypatch.setattr(FieldModel, "gradient", original)
+    monkeypatch.setattr(FieldModel, where, original)
     code, resumed = invert(tmp_path, x, noisy, *flags, "--resume", sigma=sigma, out="part")
     assert code == 0 and not checkpoint.path_for(tmp_path / "part").exists()
     a, b = np.array(whole["surface_displacement"]["value"]), np.array(resumed["surface_displacement"]["value"])

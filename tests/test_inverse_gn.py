@@ -66,7 +66,9 @@ def test_hessian_product_against_finite_differences_of_the_gradient():
     y = np.random.default_rng(5).standard_normal((len(x), 3))
     left, right = float(np.sum(model.tangent(v) * y)), inner(model.problem.V, v, model.adjoint(y))
     print("dot product", left, right, abs(left - right) / abs(left))
-    assert abs(left - right) < 3e-15 * abs(left)  # measured 5.6e-16, 9.3e-16 (1, 2 ranks; LU), tolerance 3e-15
+    # measured 5.6e-16 (1 rank), and from run to run 1.1e-15, 3.3e-15, 4.1e-15 on 2 ranks (MUMPS's parallel LU;
+    # the former tolerance 3e-15 failed 2 of 10 runs), tolerance 1.2e-14
+    assert abs(left - right) < 1.2e-14 * abs(left)
     model.destroy()
 
 
@@ -128,6 +130,11 @@ def test_gauss_newton_two_ranks_equal_one(data):  # noqa: F811
     (["--method", "gauss-newton"], "--method belongs to the field control: add --control field"),
 ])
 def test_bad_method_is_one_sentence_before_any_solve(tmp_path, capsys, flags, message):
+    refused(tmp_path, capsys, flags, message)
+
+
+def refused(tmp_path, capsys, flags, message):
+    """``fibrousx invert`` with ``flags`` on 40 beads: exit 2, ``message`` in one line, nothing written."""
     from fibrousx.cli import main
 
     (tmp_path / "case.toml").write_text(TOML)
