@@ -245,6 +245,9 @@ class Pressure:
 
     def __post_init__(self):
         validation.validate(self, LoadingError)
+        if self.value == 0:
+            raise LoadingError("[loading] pressure value = 0: a zero load leaves the gel at rest (u = 0, no "
+                               "reaction to measure convergence against); give a nonzero pressure")
 
     def check_case(self, geometry, boundaries):
         cell_in_matrix(geometry, "type = 'pressure'")

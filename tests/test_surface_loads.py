@@ -332,6 +332,7 @@ BASE = {"schema": 2, "geometry": {"type": "FullBoxCell", **SPHEROID, "h_cell": 0
                                                                     "outer_z": "free"}},
      r"every boundary of FullBoxCell is free, so nothing holds the gel"),
     ({"loading": {"type": "pressure", "value": float("nan")}}, r"Pressure: value = nan: must be a finite number"),
+    ({"loading": {"type": "pressure", "value": 0.0}}, r"pressure value = 0: a zero load leaves the gel at rest"),
     ({"loading": {"type": "pressure", "file": "p.csv"}}, r"unknown key 'file' for type = 'pressure'; allowed: value"),
     ({"loading": {"type": "load"}}, r"type = 'load': choose one of contraction, surface_displacement"),
     ({"loading": {"type": "traction", "file": "missing.csv"}}, r"missing\.csv: no such file"),
