@@ -5,6 +5,7 @@ residual assemblies, linear solves, wall time to the full load.
     stack/run python3 benchmarks/bench_newton.py spheroid -fibrousx_snes_linesearch_type cp \
         -fibrousx_snes_linesearch_max_it 2                          # a line search instead of full steps
     stack/run python3 benchmarks/bench_newton.py sphere --initial-increment 0.5
+    stack/run python3 benchmarks/bench_newton.py sphere spheroid --nested   # P1 load stepping, then P2 Newton
     stack/run python3 benchmarks/bench_newton.py octant --h 0.2     # 3D (CG + GAMG), 43 218 DOFs
 
 Cases, material and meshes as in ``benchmarks/bench_cells.py`` (λc = 1.04,
@@ -40,10 +41,22 @@ from fibrousx.solver import NewtonSolver, take_petsc_options
 
 class Counts:
     """Assemblies and linear solves of every NewtonSolver made after
-    :meth:`install` (wraps its callbacks, so SNES calls the counted ones)."""
+    :meth:`install` (wraps its callbacks, so SNES calls the counted ones),
+    per system size (DOFs): a nested solve's P1 and P2 separately."""
+
+    KINDS = ("jacobians", "residuals", "linear_solves", "linear_iterations", "refused")
 
     def __init__(self):
-        self.jacobians = self.residuals = self.linear_solves = self.linear_iterations = self.refused = 0
+        self.by_size = {}
+
+    def __getattr__(self, kind):  # the total over sizes: counts.jacobians etc.
+        if kind not in self.KINDS:
+            raise AttributeError(kind)
+        return sum(n[kind] for n in self.by_size.values())
+
+    def add(self, solver, kind, n=1):
+        size = solver.A.getSize()[0]
+        self.by_size.setdefault(size, dict.fromkeys(self.KINDS, 0))[kind] += n
 
     def install(self):
         residual, jacobian, solve = NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve
@@ -51,40 +64,40 @@ class Counts:
         counts = self
 
         def counted_residual(solver, snes, x, b):
-            counts.residuals += 1
+            counts.add(solver, "residuals")
             residual(solver, snes, x, b)
 
         def counted_jacobian(solver, snes, x, A, P):
-            counts.jacobians += 1
+            counts.add(solver, "jacobians")
             jacobian(solver, snes, x, A, P)
 
         def counted_lift(solver):
             steps = lift(solver)
             if steps:  # its linear solve, which SNES does not see
-                counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
+                counts.add(solver, "linear_iterations", solver.snes.getKSP().getIterationNumber())
             return steps
 
         def counted_solve(solver):
             result = solve(solver)
             # SNES's own linear solves and the lift's
-            counts.linear_solves += result.iterations
-            counts.linear_iterations += result.linear_iterations
+            counts.add(solver, "linear_solves", result.iterations)
+            counts.add(solver, "linear_iterations", result.linear_iterations)
             return result
 
-        NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve = (
-            counted_residual, counted_jacobian, counted_solve)
         def counted_linearised(solver):  # the step control's first step: one Newton step outside SNES
             state = linearised(solver)
-            counts.linear_solves += 1
-            counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
+            counts.add(solver, "linear_solves")
+            counts.add(solver, "linear_iterations", solver.snes.getKSP().getIterationNumber())
             return state
 
         def counted_check(solver, result, iterations):  # its linear solve; a state SNES called converged refused
             check(solver, result, iterations)
-            counts.linear_solves += 1
-            counts.linear_iterations += solver.snes.getKSP().getIterationNumber()
-            counts.refused += result.reason.startswith("REFUSED")
+            counts.add(solver, "linear_solves")
+            counts.add(solver, "linear_iterations", solver.snes.getKSP().getIterationNumber())
+            counts.add(solver, "refused", result.reason.startswith("REFUSED"))
 
+        NewtonSolver._residual, NewtonSolver._jacobian, NewtonSolver.solve = (
+            counted_residual, counted_jacobian, counted_solve)
         NewtonSolver._meet_dirichlet_data, NewtonSolver.linearised = counted_lift, counted_linearised
         NewtonSolver._check = counted_check
 
@@ -110,25 +123,28 @@ def timed_problem(geometry, contraction):
     return problem, mesh_seconds[0], time.perf_counter() - t0 - mesh_seconds[0]
 
 
-def run(case, fields=None, h=None, **stepping):
+def run(case, fields=None, h=None, nested=False, **stepping):
     comm = MPI.COMM_WORLD
     counts = Counts()
     counts.install()
     contraction = Contraction.from_volume(0.55, 1.0 if case == "spheroid" else 0.0)
     problem, mesh_seconds, setup = timed_problem(geometry(case, h), contraction)
     t1, cpu = time.perf_counter(), time.process_time()
-    steps = problem.solve(**stepping)
+    steps = problem.solve(nested=nested, **stepping)
     solve, cpu = time.perf_counter() - t1, comm.allreduce(time.process_time() - cpu, op=MPI.MAX)
     mem = comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, op=MPI.SUM)
-    ok = [s for s in steps if s.converged]
-    its = sum(s.iterations for s in steps)
     if comm.rank == 0:
         print(f"{case}: {problem.dofs()} DOFs on {comm.size} rank(s)")
-        print(f"  load steps {len(ok)} accepted, {len(steps) - len(ok)} failed; Newton iterations {its} "
-              f"(accepted: {', '.join(str(s.iterations) for s in ok)}; max {max(s.iterations for s in ok)})")
-        print(f"  Jacobian assemblies {counts.jacobians}, residual assemblies {counts.residuals}, "
-              f"linear solves {counts.linear_solves} (KSP iterations {counts.linear_iterations}); "
-              f"states refused by the check {counts.refused}")
+        for degree in sorted({s.degree for s in steps}, key=lambda d: d or problem.degree):
+            level = [s for s in steps if s.degree == degree]
+            ok = [s for s in level if s.converged]
+            print(f"  P{degree or problem.degree}: load steps {len(ok)} accepted, {len(level) - len(ok)} failed; "
+                  f"Newton iterations {sum(s.iterations for s in level)} "
+                  f"(accepted: {', '.join(str(s.iterations) for s in ok)}; max {max(s.iterations for s in ok)})")
+        for size, n in sorted(counts.by_size.items()):
+            print(f"  {size} DOFs: Jacobian assemblies {n['jacobians']}, residual assemblies {n['residuals']}, "
+                  f"linear solves {n['linear_solves']} (KSP iterations {n['linear_iterations']}); "
+                  f"states refused by the check {n['refused']}")
         print(f"  mesh {mesh_seconds:.2f} s, forms and set-up {setup:.2f} s, "
               f"solve {solve:.2f} s (CPU {cpu:.2f} s, load average {os.getloadavg()[0]:.1f}); "
               f"peak memory (sum over ranks) {mem:.0f} MiB")
@@ -155,13 +171,15 @@ def main():
     p.add_argument("--max-increment", type=float, default=None)
     p.add_argument("--easy-iterations", type=int, default=None)
     p.add_argument("--max-stretch-change", type=float, default=None)
+    p.add_argument("--nested", action="store_true",
+                   help="nested iteration: load stepping with P1 on the same mesh, then P2 Newton at the full load")
     args = p.parse_args(take_petsc_options(sys.argv[1:]))
     stepping = {k: v for k, v in (("initial_increment", args.initial_increment), ("growth", args.growth),
                                   ("easy_iterations", args.easy_iterations),
                                   ("max_increment", args.max_increment),
                                   ("max_stretch_change", args.max_stretch_change)) if v is not None}
     for case in args.cases:
-        run(case, args.fields and f"{args.fields}-{case}.npy", args.h, **stepping)
+        run(case, args.fields and f"{args.fields}-{case}.npy", args.h, args.nested, **stepping)
 
 
 if __name__ == "__main__":

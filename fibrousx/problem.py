@@ -23,7 +23,8 @@ units; :attr:`CellProblem.units` converts results back.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 
 import dolfinx
 import dolfinx.fem
@@ -36,7 +37,7 @@ from fibrousx import compat, meshing
 from fibrousx.forms import hyperelastic_forms, volume_element
 from fibrousx.geometry import boundary_conditions
 from fibrousx.kinematics import Kinematics, deformation_gradient
-from fibrousx.solver import NewtonSolver, continuation
+from fibrousx.solver import ConvergenceError, NewtonSolver, Step, continuation
 from fibrousx.stress import InUnits, reference_modulus, with_constants
 from fibrousx.surface_loads import surface_cells
 
@@ -94,12 +95,17 @@ class CellProblem:
     cell's principal axes, the data's distance to the surface)."""
 
     def __init__(self, geometry, material, contraction, *, degree=2, boundaries=None, comm=MPI.COMM_WORLD,
-                 petsc_options=None):
+                 petsc_options=None, mesh=None):
+        """``mesh``: the :class:`fibrousx.meshing.Mesh` of ``geometry`` if
+        one is at hand (another problem's, e.g. the P1 problem of a nested
+        solve), else it is read (or generated) by :func:`fibrousx.meshing.mesh`."""
         contraction.check_case(geometry, boundaries)
+        self._arguments = dict(geometry=geometry, material=material, contraction=contraction,
+                               boundaries=boundaries, comm=comm, petsc_options=petsc_options)
         self.units = Units(length=geometry.R, stress=reference_modulus(material))
         self.geometry, self.material, self.contraction = geometry.nondimensional(), material, contraction
         self.boundaries = boundary_conditions(geometry, boundaries)
-        self.mesh = meshing.mesh(self.geometry, comm)
+        self.mesh = mesh if mesh is not None else meshing.mesh(self.geometry, comm)
         domain = self.mesh.mesh
         gdim = domain.geometry.dim
         self.axisymmetric = geometry.axisymmetric
@@ -190,7 +196,7 @@ class CellProblem:
         C = np.asarray(self._C.eval(mesh, cells)).reshape(-1, 3, 3)
         return np.sqrt(np.maximum(np.linalg.eigvalsh(C)[:, -1], 0.0))
 
-    def solve(self, report=None, **stepping):
+    def solve(self, report=None, *, nested=False, **stepping):
         """Load-stepped solve to the full contraction; returns the steps.
 
         A material whose fibres switch on at a stretch λ1 = λc − λt/2 > 1
@@ -202,11 +208,56 @@ class CellProblem:
         bench_newton.py: 17 instead of 30 Newton iterations on the sphere,
         27 instead of 40 on the α = 2/3 spheroid).  ``stepping`` overrides
         any of these.  Not with ``snes_type = ksponly``, one linear solve per
-        step, which the linearised first step would make two."""
+        step, which the linearised first step would make two.
+
+        ``nested`` (nested iteration, for degree > 1): the load stepping
+        runs on P1 elements on the same mesh, and its displacement,
+        interpolated, starts one Newton solve at the full load at this
+        degree (the last step returned; the P1 steps before it have
+        ``degree`` 1).  Should that solve fail, the load stepping runs at
+        this degree from the start, its steps after the failed one.
+        (bench_newton.py: 5 and 7 P2 Newton iterations on the sphere and
+        spheroid after 17 and 26 P1 ones, against 17 and 27 P2 ones.)"""
+        if nested and self.degree > 1:
+            return self._nested_solve(report, stepping)
         onset = getattr(getattr(self.material, "fibre_law", None), "lambda_1", None)
         if onset is not None and float(onset) > 1 and self.solver.kind != "ksponly":
             stepping = {"max_stretch_change": float(onset) - 1, **STEP_CONTROL, **stepping}
         return continuation(self.solver, self.set_load, report=report, stretch=self.largest_stretch, **stepping)
+
+    def _nested_solve(self, report, stepping):
+        """:meth:`solve` with ``nested``: P1 load stepping on this mesh, then
+        Newton at the full load from its interpolated displacement."""
+        start = self.u.x.array.copy()
+        coarse = CellProblem(**self._arguments, degree=1, mesh=self.mesh)
+        steps = []
+
+        def coarse_report(step):
+            steps.append(replace(step, degree=1))
+            if report:
+                report(steps[-1])
+
+        try:
+            coarse.solve(coarse_report, **stepping)
+            self.u.interpolate(coarse.u)
+            self.u.x.scatter_forward()
+        except ConvergenceError:  # the stepping below, at this degree, from the start
+            self.u.x.array[:] = start
+        finally:
+            coarse.solver.destroy()
+        if len(steps) and steps[-1].converged:
+            tic = time.perf_counter()
+            self.set_load(1.0)
+            res = self.solver.solve()
+            steps.append(Step(1.0, 1.0, res.converged, res.iterations, res.reason, time.perf_counter() - tic,
+                              res.residual_norms, res.residual, res.update, res.message))
+            if report:
+                report(steps[-1])
+            if res.converged:
+                return steps
+            self.u.x.array[:] = start
+        self.set_load(0.0)
+        return steps + self.solve(report, **stepping)
 
     def dofs(self) -> int:
         return self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs

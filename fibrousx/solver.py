@@ -542,6 +542,10 @@ class Step:
     residual: float
     update: float
     message: str
+    #: The element degree of the problem that solved it, where that is not
+    #: the problem's own (the P1 steps of a nested solve,
+    #: :meth:`fibrousx.problem.CellProblem.solve`); None otherwise.
+    degree: int | None = None
 
 
 def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3, max_increment=0.5,

@@ -1,0 +1,75 @@
+"""Nested iteration (:meth:`fibrousx.problem.CellProblem.solve` with
+``nested``): load stepping with P1 elements on the same mesh, then one P2
+Newton solve at the full load from the interpolated P1 displacement."""
+
+import numpy as np
+import pytest
+
+from fibrousx.geometry import AxisymmetricCell
+from fibrousx.loading import Contraction
+from fibrousx.materials import FibrousWang
+from fibrousx.problem import CellProblem
+from fibrousx.solver import SolveResult
+
+MATERIAL = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.04, m=30.0)
+
+
+@pytest.fixture(scope="module")
+def spheroids():
+    """The α = 2/3 spheroid of benchmarks/bench_newton.py, coarse (h = R/5 at
+    the cell), 55 % volume contraction: the default load stepping at P2 and
+    the nested solve; (steps, final displacement, the check's ratios)."""
+    geometry = AxisymmetricCell.spheroid(alpha=2 / 3, L=20.0, order=2, h_cell=0.2, growth=0.2)
+    out = {}
+    for nested in (False, True):
+        p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0))
+        steps = p.solve(nested=nested)
+        out[nested] = (steps, p.u.x.array.copy(), p.solver.check(1))
+        p.solver.destroy()
+    return out
+
+
+def test_nested_iteration_reaches_the_same_field_with_one_p2_solve(spheroids):
+    """The nested solve's P1 steps (degree 1) reach the full load, then one
+    P2 solve there (degree None) converges to the P2 load stepping's field
+    well within the convergence check's tolerance (measured max |Δu| / max
+    |u| = 4.3e-11, asserted < 1.5e-10) in fewer P2 Newton iterations
+    (measured 8 after 25 P1 ones (3, 11, 11), against 26 (3, 12, 11),
+    asserted ≤ 9)."""
+    (plain, u0, check0), (nested, u, check) = spheroids[False], spheroids[True]
+    coarse, fine = [s for s in nested if s.degree == 1], [s for s in nested if s.degree is None]
+    difference = np.max(np.abs(u - u0)) / np.max(np.abs(u0))
+    its0 = sum(s.iterations for s in plain)
+    print(f"difference {difference:.2e}; P2 Newton iterations {[s.iterations for s in fine]} against "
+          f"{its0} {[s.iterations for s in plain]}; P1 {[s.iterations for s in coarse]}; checks {check} {check0}")
+    assert all(s.converged for s in nested) and coarse[-1].load == pytest.approx(1.0)
+    assert len(fine) == 1 and fine[0].load == 1.0
+    assert difference < 1.5e-10
+    assert max(check) <= 1e-8
+    assert fine[0].iterations <= 9 and fine[0].iterations < its0
+
+
+def test_a_failed_p2_solve_falls_back_to_load_stepping_at_p2(spheroids):
+    """The P2 solve at the full load made to fail (its first solve returns
+    a divergence): the load stepping then runs at P2 from the start, its
+    steps after the failed one, and ends at the P2 load stepping's field
+    (the same computation from the same start: measured difference 0,
+    asserted 0)."""
+    geometry = AxisymmetricCell.spheroid(alpha=2 / 3, L=20.0, order=2, h_cell=0.2, growth=0.2)
+    p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0))
+    solve, calls = p.solver.solve, []
+
+    def failing_once():
+        calls.append(1)
+        return SolveResult(False, 1, "DIVERGED_MAX_IT") if len(calls) == 1 else solve()
+
+    p.solver.solve = failing_once
+    steps = p.solve(nested=True)
+    plain, u0, _ = spheroids[False]
+    difference = np.max(np.abs(p.u.x.array - u0)) / np.max(np.abs(u0))
+    p.solver.destroy()
+    fine = [s for s in steps if s.degree is None]
+    print(f"difference {difference:.2e}; {[(s.load, s.converged, s.iterations) for s in fine]}")
+    assert not fine[0].converged and fine[0].load == 1.0
+    assert [(s.load, s.iterations) for s in fine[1:]] == [(s.load, s.iterations) for s in plain]
+    assert difference == 0.0
