@@ -4,6 +4,7 @@ Newton solve at the full load from the interpolated P1 displacement."""
 
 import numpy as np
 import pytest
+from mpi4py import MPI
 
 from fibrousx.geometry import AxisymmetricCell
 from fibrousx.loading import Contraction
@@ -12,6 +13,13 @@ from fibrousx.problem import CellProblem
 from fibrousx.solver import SolveResult
 
 MATERIAL = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.04, m=30.0)
+
+
+def relative_difference(u, u0):
+    """max |u − u0| / max |u0| over all ranks."""
+    comm = MPI.COMM_WORLD
+    return (comm.allreduce(np.max(np.abs(u - u0), initial=0.0), op=MPI.MAX)
+            / comm.allreduce(np.max(np.abs(u0), initial=0.0), op=MPI.MAX))
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +37,7 @@ def spheroids():
     return out
 
 
+@pytest.mark.mpi
 def test_nested_iteration_reaches_the_same_field_with_one_p2_solve(spheroids):
     """The nested solve's P1 steps (degree 1) reach the full load, then one
     P2 solve there (degree None) converges to the P2 load stepping's field
@@ -38,7 +47,7 @@ def test_nested_iteration_reaches_the_same_field_with_one_p2_solve(spheroids):
     asserted ≤ 9)."""
     (plain, u0, check0), (nested, u, check) = spheroids[False], spheroids[True]
     coarse, fine = [s for s in nested if s.degree == 1], [s for s in nested if s.degree is None]
-    difference = np.max(np.abs(u - u0)) / np.max(np.abs(u0))
+    difference = relative_difference(u, u0)
     its0 = sum(s.iterations for s in plain)
     print(f"difference {difference:.2e}; P2 Newton iterations {[s.iterations for s in fine]} against "
           f"{its0} {[s.iterations for s in plain]}; P1 {[s.iterations for s in coarse]}; checks {check} {check0}")
@@ -66,7 +75,7 @@ def test_a_failed_p2_solve_falls_back_to_load_stepping_at_p2(spheroids):
     p.solver.solve = failing_once
     steps = p.solve(nested=True)
     plain, u0, _ = spheroids[False]
-    difference = np.max(np.abs(p.u.x.array - u0)) / np.max(np.abs(u0))
+    difference = relative_difference(p.u.x.array, u0)
     p.solver.destroy()
     fine = [s for s in steps if s.degree is None]
     print(f"difference {difference:.2e}; {[(s.load, s.converged, s.iterations) for s in fine]}")
