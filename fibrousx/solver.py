@@ -496,6 +496,7 @@ class NewtonSolver:
         if iterations == 0:
             self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
+        ksp.setOperators(self.A)  # a composed SNES (ngmres, qn with a Newton npc) factorised J in its npc's KSP
         self._solve_tightly(r, dx)
         failed = ksp.getConvergedReason() < 0
         self._check_failure = self._linear_failure("the check's correction") if failed else ""

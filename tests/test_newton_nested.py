@@ -82,3 +82,25 @@ def test_a_failed_p2_solve_falls_back_to_load_stepping_at_p2(spheroids):
     assert not fine[0].converged and fine[0].load == 1.0
     assert [(s.load, s.iterations) for s in fine[1:]] == [(s.load, s.iterations) for s in plain]
     assert difference == 0.0
+
+
+def test_a_composed_snes_starting_at_the_full_load_is_checked(spheroids):
+    """Nonlinear GMRES with a Newton step as its (right) preconditioner
+    assembles and factorises J in the preconditioner's KSP only; the P2
+    solve at the full load starts without the linearised step that gives
+    the outer KSP its operator, so the check's correction needs it set
+    (before: PETSc error 75, a KSP without operators).  Measured P2 Newton
+    iterations 8 (asserted ≤ 9), the field as the default stepping's
+    (measured 4.3e-11, asserted < 1.5e-10)."""
+    geometry = AxisymmetricCell.spheroid(alpha=2 / 3, L=20.0, order=2, h_cell=0.2, growth=0.2)
+    options = {"snes_type": "ngmres", "npc_snes_type": "newtonls", "npc_snes_max_it": 1,
+               "npc_snes_linesearch_type": "basic", "npc_ksp_type": "preonly", "npc_pc_type": "lu",
+               "npc_pc_factor_mat_solver_type": "mumps"}
+    p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0), petsc_options=options)
+    steps = p.solve(nested=True)
+    difference = relative_difference(p.u.x.array, spheroids[False][1])
+    check = p.solver.check(1)
+    p.solver.destroy()
+    print(f"difference {difference:.2e}; {[(s.degree, s.iterations) for s in steps]}; check {check}")
+    assert all(s.converged for s in steps) and max(check) <= 1e-8
+    assert steps[-1].iterations <= 9 and difference < 1.5e-10
