@@ -10,7 +10,10 @@ residual assemblies, linear solves, wall time to the full load.
 
 Cases, material and meshes as in ``benchmarks/bench_cells.py`` (λc = 1.04,
 χ = 50, m = 30, default λt, L/R = 20, 55 % volume contraction, h = R/20 at
-the cell, P2; the octant h = R/10 unless ``--h``).  Every count includes the failed attempts, the check's
+the cell, P2; the octant h = R/10 unless ``--h``).  ``--nested``: the load stepping with P1 elements on the
+same mesh, then one P2 Newton solve at the full load from the interpolated P1 field
+(:meth:`fibrousx.problem.CellProblem.solve`); iterations are printed per degree and
+assemblies and linear solves per system size.  Every count includes the failed attempts, the check's
 extra linear solve (:meth:`fibrousx.solver.NewtonSolver.check`) and the
 step control's linearised first step (one Newton iteration); with LU
 each linear solve after a new Jacobian is one factorisation.  Times: mesh
