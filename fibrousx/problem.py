@@ -216,8 +216,10 @@ class CellProblem:
         degree (the last step returned; the P1 steps before it have
         ``degree`` 1).  Should that solve fail, the load stepping runs at
         this degree from the start, its steps after the failed one.
-        (bench_newton.py: 5 and 7 P2 Newton iterations on the sphere and
-        spheroid after 17 and 26 P1 ones, against 17 and 27 P2 ones.)"""
+        (benchmarks/bench_newton.py --nested: 5 and 7 P2 Newton iterations
+        on the sphere and spheroid after 17 and 26 P1 ones on a quarter of
+        the DOFs, against 17 and 27 P2 ones; CPU time 0.49 and 0.78 s
+        against 0.80 and 1.58 s; the fields within 5.6e-12 and 2.1e-10.)"""
         if nested and self.degree > 1:
             return self._nested_solve(report, stepping)
         onset = getattr(getattr(self.material, "fibre_law", None), "lambda_1", None)
@@ -245,12 +247,11 @@ class CellProblem:
             self.u.x.array[:] = start
         finally:
             coarse.solver.destroy()
-        if len(steps) and steps[-1].converged:
+        if steps and steps[-1].converged:
             tic = time.perf_counter()
             self.set_load(1.0)
             res = self.solver.solve()
-            steps.append(Step(1.0, 1.0, res.converged, res.iterations, res.reason, time.perf_counter() - tic,
-                              res.residual_norms, res.residual, res.update, res.message))
+            steps.append(Step.of(1.0, 1.0, res, time.perf_counter() - tic))
             if report:
                 report(steps[-1])
             if res.converged:

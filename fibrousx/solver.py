@@ -548,6 +548,12 @@ class Step:
     #: :meth:`fibrousx.problem.CellProblem.solve`); None otherwise.
     degree: int | None = None
 
+    @classmethod
+    def of(cls, load, increment, result: SolveResult, seconds) -> Step:
+        """The step to ``load`` by ``increment`` that ``result`` solved."""
+        return cls(load, increment, result.converged, result.iterations, result.reason, seconds,
+                   result.residual_norms, result.residual, result.update, result.message)
+
 
 def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3, max_increment=0.5,
                  growth=1.5, easy_iterations=5, report=None, relax=None, stretch=None, max_stretch_change=None):
@@ -634,8 +640,7 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
         if not res.converged and relax is not None and dt / 2 < min_increment:
             u.x.array[:] = saved
             res = relax(solver)
-        steps.append(Step(t + dt, dt, res.converged, res.iterations, res.reason, time.perf_counter() - tic,
-                          res.residual_norms, res.residual, res.update, res.message))
+        steps.append(Step.of(t + dt, dt, res, time.perf_counter() - tic))
         if report:
             report(steps[-1])
         if res.converged:
