@@ -26,14 +26,18 @@ def relative_difference(u, u0):
 def spheroids():
     """The α = 2/3 spheroid of benchmarks/bench_newton.py, coarse (h = R/5 at
     the cell), 55 % volume contraction: the default load stepping at P2 and
-    the nested solve; (steps, final displacement, the check's ratios)."""
+    the nested solve, one problem from the same start (so that under MPI
+    both fields have the same partition); (steps, final displacement, the
+    check's ratios)."""
     geometry = AxisymmetricCell.spheroid(alpha=2 / 3, L=20.0, order=2, h_cell=0.2, growth=0.2)
+    p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0))
     out = {}
     for nested in (False, True):
-        p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0))
+        p.u.x.array[:] = 0.0
+        p.set_load(0.0)
         steps = p.solve(nested=nested)
         out[nested] = (steps, p.u.x.array.copy(), p.solver.check(1))
-        p.solver.destroy()
+    p.solver.destroy()
     return out
 
 
