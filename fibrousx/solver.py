@@ -496,6 +496,7 @@ class NewtonSolver:
         if iterations == 0:
             self._jacobian(self.snes, self.x, self.A, self.A)
         ksp = self.snes.getKSP()
+        ksp.setOperators(self.A)  # a composed SNES (ngmres, qn with a Newton npc) factorised J in its npc's KSP
         self._solve_tightly(r, dx)
         failed = ksp.getConvergedReason() < 0
         self._check_failure = self._linear_failure("the check's correction") if failed else ""
@@ -542,6 +543,16 @@ class Step:
     residual: float
     update: float
     message: str
+    #: The element degree of the problem that solved it, where that is not
+    #: the problem's own (the P1 steps of a nested solve,
+    #: :meth:`fibrousx.problem.CellProblem.solve`); None otherwise.
+    degree: int | None = None
+
+    @classmethod
+    def of(cls, load, increment, result: SolveResult, seconds) -> Step:
+        """The step to ``load`` by ``increment`` that ``result`` solved."""
+        return cls(load, increment, result.converged, result.iterations, result.reason, seconds,
+                   result.residual_norms, result.residual, result.update, result.message)
 
 
 def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3, max_increment=0.5,
@@ -629,8 +640,7 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
         if not res.converged and relax is not None and dt / 2 < min_increment:
             u.x.array[:] = saved
             res = relax(solver)
-        steps.append(Step(t + dt, dt, res.converged, res.iterations, res.reason, time.perf_counter() - tic,
-                          res.residual_norms, res.residual, res.update, res.message))
+        steps.append(Step.of(t + dt, dt, res, time.perf_counter() - tic))
         if report:
             report(steps[-1])
         if res.converged:
