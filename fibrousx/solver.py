@@ -658,5 +658,6 @@ def continuation(solver, set_load, *, initial_increment=0.25, min_increment=1e-3
                 set_load(t)
                 raise ConvergenceError(
                     f"load stepping stopped at load factor {t:.4g}: increment {dt:.3g} below the minimum "
-                    f"{min_increment:g} after {len(steps)} attempts (last: {res.message or res.reason})")
+                    f"{min_increment:g} after {len(steps)} attempt{'s' if len(steps) != 1 else ''} "
+                    f"(last: {res.message or res.reason})")
     return steps
