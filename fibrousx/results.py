@@ -26,7 +26,6 @@ from fibrousx.errors import UserError
 
 
 @functools.cache
-@functools.cache
 def source_digest() -> str:
     """The sha256 (16 hex digits) of the package's source: every ``.py``
     file under ``fibrousx/``, by relative path and content.  It names the

@@ -61,12 +61,17 @@ def test_reduced_jacobian_against_finite_differences():
     model.linear_solver = direct_solver(model)
     x0 = misfit.x0
     F0 = misfit.residuals(x0)
+    u0 = model.problem.u.x.array.copy()
     J = misfit.jacobian(x0)
     p = np.random.default_rng(1).standard_normal(len(x0)) * 0.05
     rest = [np.linalg.norm(misfit.residuals(x0 + h * p) - F0 - h * J @ p) for h in 0.25 * 0.5 ** np.arange(4)]
     rates = np.log2(np.array(rest[:-1]) / rest[1:])
     print("taylor", rest, rates)
     assert rates.min() > 1.9  # measured 1.99–2.00
+    # least_squares may end on rejected trials: the accepted point's state is
+    # kept after four other evaluations (a KeyError before)
+    misfit.at(x0)
+    assert np.array_equal(model.problem.u.x.array, u0)
     model.linear_solver.destroy()
     model.destroy()
 
@@ -167,3 +172,19 @@ def test_command_line_with_the_basis(data, tmp_path):  # noqa: F811
 ])
 def test_bad_basis_options_are_one_sentence_before_any_solve(tmp_path, capsys, flags, message):
     refused(tmp_path, capsys, flags, message)
+
+
+def test_bead_spacing_in_a_volume_a_plane_and_on_a_line():
+    """(V/N)^(1/3) for beads filling a volume, (A/N)^(1/2) for beads in one
+    plane (a slice; its hull has no volume), refused on a line."""
+    from fibrousx.inverse.model import InverseError
+    from fibrousx.inverse.surface_basis import bead_spacing
+
+    g = np.arange(5.0)
+    cube = np.stack(np.meshgrid(g, g, g), axis=-1).reshape(-1, 3)
+    assert bead_spacing(cube) == pytest.approx((64 / 125) ** (1 / 3), rel=1e-12)
+    square = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    plane = np.column_stack([square @ np.array([[0.6, 0.8], [-0.8, 0.6]]), np.full(25, 2.0)])  # rotated in z = 2
+    assert bead_spacing(plane) == pytest.approx((16 / 25) ** 0.5, rel=1e-12)
+    with pytest.raises(InverseError, match="the beads lie on a line"):
+        bead_spacing(np.outer(g, [1.0, 2.0, 3.0]))

@@ -212,7 +212,7 @@ def test_solution_file_holds_the_fitted_field(data, shared):
 
     x, u = data
     tmp_path = shared
-    code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "5")
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-3", "--max-iterations", "40")
     assert code == 0
     if MPI.COMM_WORLD.rank == 0:
         (tmp_path / "p.csv").write_text("x,y,z\n" + "\n".join(",".join(f"{v:.17g}" for v in p) for p in x) + "\n")
@@ -235,7 +235,7 @@ def test_tractions_in_the_results(data, tmp_path):
     from fibrousx.inverse.model import BeadModel
 
     x, u = data
-    code, res = invert(tmp_path, x, u, "--alpha", "1e-6", "--max-iterations", "30", "--method", "gauss-newton")
+    code, res = invert(tmp_path, x, u, "--alpha", "1e-6", "--max-iterations", "40")
     assert code == 0
     t = res["tractions"]
     forces = np.array(t["forces"])
@@ -244,7 +244,8 @@ def test_tractions_in_the_results(data, tmp_path):
     expected = tractions.surface_forces(truth.problem, "cell").summary()["contractility"]
     truth.destroy()
     print("tractions", t["net_force"], t["contractility"], expected, t["contractility"] / expected - 1)
-    # measured −7.7e-4 (15.293 against 15.305; at α = 1e-3 the regularisation biases it by −18 %), tolerance 2.3e-3
+    # measured −6.0e-4 in the default surface basis (15.296 against 15.305; −7.7e-4 by full-field Gauss–Newton
+    # capped at 30 iterations; at α = 1e-3 the regularisation biases it by −18 %), tolerance 2.3e-3
     assert t["contractility"] == pytest.approx(expected, rel=2.3e-3)
     assert np.abs(t["net_force"]).max() < 1e-6 * np.abs(forces).sum()
     assert (tmp_path / "out" / "tractions.bp").is_dir()

@@ -10,7 +10,8 @@ continuation (:mod:`.regularisation`), checkpointed every iteration
 The output folder follows :func:`fibrousx.inverse.command.in_folder` (a
 hidden working folder that replaces it at the end; a forward solve that
 fails ends the inversion with ``"status": "failed"``, the weight and
-iteration it failed at; an interrupt leaves the checkpoint, which
+iteration it failed at, and so does a fit at the chosen weight that
+stopped before it converged (its estimates kept); an interrupt leaves the checkpoint, which
 ``--resume`` continues, and no results folder).  Every input check comes
 before any mesh is built.
 
@@ -282,8 +283,13 @@ def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, wher
     drift = {k: float(v * (R if k.startswith("t_") else 1.0)) for k, v in zip(model.nuisance, d)}
     surface = controls.gather(m) * R
     forces, traction, summary = surface_forces(model.problem)
+    stopped = None if path[chosen]["success"] else (
+        f"the fit at the chosen α = {a:.4g} stopped before it converged ({path[chosen]['message']}); its "
+        "estimates are kept in results.json: raise --max-iterations or check the data")
+    if stopped:
+        log.error("[%s] %s", name, stopped)
     results.update(
-        status="converged",
+        status="failed" if stopped else "converged", **({"error": stopped} if stopped else {}),
         alpha={"value": a, "criterion": criterion, "tau": tau,
                "target_chi2": target, "chosen_index": chosen, "path": path},
         drift=drift, misfit_history=history, chi2=path[chosen]["chi2"],

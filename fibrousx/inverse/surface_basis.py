@@ -88,10 +88,24 @@ def check_modes(basis, modes):
 
 def bead_spacing(x) -> float:
     """The mean bead spacing (V/N)^{1/3}, V the volume of the convex hull of
-    the bead positions ``x`` (n, 3)."""
-    from scipy.spatial import ConvexHull
+    the bead positions ``x`` (n, 3); beads in one plane (a confocal slice,
+    a substrate's top layer: a hull thinner than 1e-6 of its extent) give
+    (A/N)^{1/2}, A the area of their hull in that plane; beads on a line are
+    refused (give ``--modes``)."""
+    from scipy.spatial import ConvexHull, QhullError
 
-    return float((ConvexHull(x).volume / len(x)) ** (1.0 / 3.0))
+    x = np.asarray(x, dtype=float)
+    centred = x - x.mean(axis=0)
+    _, extent, axes = np.linalg.svd(centred, full_matrices=False)
+    for dim in (3, 2):
+        if extent[dim - 1] > 1e-6 * extent[0]:
+            try:
+                size = ConvexHull(centred @ axes[:dim].T).volume
+            except QhullError:
+                continue
+            return float((size / len(x)) ** (1.0 / dim))
+    raise InverseError("the beads lie on a line: their spacing, which sets the number of surface modes, is "
+                       "undefined; give --modes K")
 
 
 def default_modes(mu, spacing) -> int:
@@ -129,9 +143,9 @@ class SurfaceBasis:
     def __init__(self, model, controls, modes=None):
         import scipy.linalg
 
-        self.model, self.controls = model, controls
+        self.model, self.controls, self.requested = model, controls, modes
         comm = controls.comm
-        self.spacing = bead_spacing(model.x / model.R)
+        self.spacing = bead_spacing(model.x / model.R) if modes is None else None
         A = _on_controls(model, controls, model.stiffness_form)
         M = _on_controls(model, controls, model._mass_form)
         component = controls.coordinates()[:, 3].astype(int)
@@ -190,7 +204,8 @@ class SurfaceBasis:
         _, mu = self.select()
         return {"type": "laplace-beltrami", "modes_per_component": dict(zip(map(str, self.components),
                                                                             self.per_component)),
-                "modes": int(sum(self.per_component)), "bead_spacing": self.spacing,
+                "modes": int(sum(self.per_component)), "requested_modes": self.requested,
+                "bead_spacing": self.spacing,
                 "shortest_wavelength": float(2 * math.pi / math.sqrt(mu.max())) if mu.max() > 0 else None,
                 "rule": f"modes of wavelength 2π/√μ ≥ the bead spacing (V_hull/N)^(1/3), at least {MIN_MODES} "
                         "per component, unless --modes"}
@@ -229,6 +244,7 @@ class ModalMisfit:
         c0 = basis.coefficients(model.affine(model.case.contraction) if m0 is None else m0, doubled)
         self.x0 = np.concatenate([c0, np.zeros(self.nd) if drift0 is None else np.asarray(drift0, dtype=float)])
         self.states: dict = {}
+        self.pinned: tuple | None = None
         self.history, self.evaluations, self.failed = [], 0, 0
         self.first = True
 
@@ -263,10 +279,18 @@ class ModalMisfit:
         return np.concatenate([r.ravel(), self.root * x[:self.phi.shape[1]]])
 
     def at(self, x):
-        """The model at x's converged state (kept: no solve)."""
-        m, _ = self.split(x)
-        if not self.model.holds(m):
-            self.model.restore(*self.states[x.tobytes()])
+        """The model at x's converged state: kept (the last two evaluated
+        points and the last accepted one: least_squares may end on rejected
+        trials), else solved again."""
+        m, d = self.split(x)
+        if self.model.holds(m):
+            return
+        key = x.tobytes()
+        state = self.states.get(key) or (self.pinned[1] if self.pinned and self.pinned[0] == key else None)
+        if state is None:
+            self.model.predicted(m, d)
+        else:
+            self.model.restore(*state)
 
     def jacobian(self, x):
         """∂F/∂(c, t, ω) at x: one tangent-linear solve per mode with the
@@ -274,6 +298,7 @@ class ModalMisfit:
         iterate (the history, ``on_iteration``, the log)."""
         model, controls = self.model, self.basis.controls
         self.at(x)
+        self.pinned = (x.tobytes(), (self.split(x)[0], model.problem.u.x.array.copy()))
         n = self.phi.shape[1]
         base = np.zeros_like(model.g.x.array)
         columns = [(model.tangent(controls.scatter(self.phi[:, j], base)) * self.weight).ravel() for j in range(n)]
