@@ -88,6 +88,9 @@ def test_checkpoint_appends_the_history(tmp_path):
         checkpoint.read(where, KEY | {"beads": "x"}, None)
     with pytest.raises(UserError, match=r"\(the case differs, the options differ: α, --rotation or the surface"):
         checkpoint.read(where, {"case": "y", "beads": "b", "options": "z"}, None)
+    writer.write(state(history, m) | {"fingerprint": "0123abcd"})  # an older fibrousx's single hash
+    with pytest.raises(UserError, match="was written by an older version of fibrousx"):
+        checkpoint.read(where, KEY, None)
     checkpoint.history_path(where).unlink()
     with pytest.raises(UserError, match="its history .out.checkpoint.history is missing"):
         checkpoint.read(where, KEY, None)

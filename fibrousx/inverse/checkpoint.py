@@ -154,8 +154,10 @@ def read(path, key, coordinates) -> dict:
                         "leaves one)") from None
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"--resume: {path} is not a fibrousx checkpoint ({exc})") from None
-    stored_key = state["fingerprint"] if isinstance(state["fingerprint"], dict) else {}
-    differ = [DIFFERS[part] for part in key if stored_key.get(part) != key[part]]
+    if not isinstance(state["fingerprint"], dict):
+        raise UserError(f"--resume: {path} was written by an older version of fibrousx, which this "
+                        "one cannot resume; run without --resume to start afresh")
+    differ = [DIFFERS[part] for part in key if state["fingerprint"].get(part) != key[part]]
     if differ:
         raise UserError(f"--resume: {path} belongs to another inversion ({', '.join(differ)}); run without "
                         "--resume to start afresh")

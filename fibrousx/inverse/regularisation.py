@@ -37,7 +37,8 @@ def discrepancy_factor(n) -> float:
     variance 2/N).  The principle needs τ > 1 (Morozov 1966; Engl, Hanke
     and Neubauer, Regularization of Inverse Problems, 1996, Sec. 4.3, where
     the choice ‖r‖ ≤ τδ with τ > 1 is what makes the regularised solution
-    converge as the noise vanishes): at τ = 1 a draw whose χ²/N lies above 1
+    converge as the noise vanishes; their τ bounds the norm, ours the
+    squared norm χ², so theirs is √τ here): at τ = 1 a draw whose χ²/N lies above 1
     (one in two) cannot be fitted to its own level, and every noisy row of
     the README's table fell back to the L-curve at χ²/N 1.006–1.036 of the
     draw; a factor within the draw's 2σ band reaches the target for about
