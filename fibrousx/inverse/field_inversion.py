@@ -67,6 +67,8 @@ FILES = (*PARAMETRIC_FILES, "lcurve.png", "misfit.png", "tractions.bp")
 #: on the axisymmetric spheroid Gauss–Newton costs 3–7 times fewer
 #: assemblies (the README).
 METHODS = {"lbfgs": fit_field, "gauss-newton": fit_gauss_newton}
+#: The smallest norm divided by (a zero field's change is its norm).
+TINY = float(np.finfo(float).tiny)
 
 
 def in_model_units(beads, R) -> Beads:
@@ -327,11 +329,12 @@ def truncation_check(model, basis, scaled, results, tangent_solver) -> dict:
     except ForwardFailure as exc:
         log.warning("[%s] the truncation check failed: %s", model.case.name, exc)
         return {"error": str(exc)}
-    change = float(np.linalg.norm(fitted["coefficients"] - c) / max(np.linalg.norm(c), np.finfo(float).tiny))
+    change = float(np.linalg.norm(fitted["coefficients"] - c)) / max(float(np.linalg.norm(c)), TINY)
     contractility = tractions.surface_forces(model.problem, "cell").summary()["contractility"]
+    reference = results["tractions"]["contractility"]
     out = {"modes": int(len(fitted["coefficients"])), "relative_change_m": change,
            "chi2": 2 * fitted["data"], "chi2_with_K": chosen["chi2"],
-           "contractility_relative_change": float(contractility / results["tractions"]["contractility"] - 1),
+           "contractility_relative_change": (float(contractility / reference - 1) if reference else None),
            "iterations": fitted["iterations"],
            "counts": {k: v - before.get(k, 0) for k, v in model.counts.items()}}
     log.info("[%s] truncation check, %d modes against %d: m changes by %.3g (relative L²(Γ)), the contractility "
