@@ -149,8 +149,9 @@ class SurfaceBasis:
         A = _on_controls(model, controls, model.stiffness_form)
         M = _on_controls(model, controls, model._mass_form)
         component = controls.coordinates()[:, 3].astype(int)
-        found = None
-        if comm.rank == 0:
+        from fibrousx.run import agree
+
+        def solve():
             found = []
             for k in np.unique(component):
                 idx = np.flatnonzero(component == k)
@@ -161,7 +162,10 @@ class SurfaceBasis:
                 full = np.zeros((controls.size, keep))
                 full[idx] = phi[:, :keep]
                 found.append((int(k), K, mu[:keep], full))
-        found = comm.bcast(found, root=0)
+            return found
+
+        # on rank 0, broadcast; a failure there (memory, a singular mass) ends every rank
+        found = agree(comm, solve, root_only=True)
         self.components = [k for k, *_ in found]
         self.per_component = [K for _, K, *_ in found]
         self.available = [len(mu) for _, _, mu, _ in found]
