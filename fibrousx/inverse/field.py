@@ -280,15 +280,24 @@ class FieldModel(BeadModel):
         """dJ/d(t, ω) from r/σ² of :meth:`terms` (module docstring)."""
         return np.einsum("nik,ni->k", rigid_jacobian(self.x / self.R, len(self.nuisance) > 3), r)
 
-    def riesz(self, grad):
-        """The representative G of ``grad`` in the surface-mass inner product:
-        M_Γ G = grad on the control DOFs (CG, Jacobi)."""
-        M = dolfinx.fem.petsc.assemble_matrix(self._mass)
-        M.assemble()
+    def on_controls(self, form):
+        """The PETSc matrix of the compiled bilinear ``form`` restricted to
+        this rank's owned control DOFs (rows and columns, global numbering)."""
+        A = dolfinx.fem.petsc.assemble_matrix(form)
+        A.assemble()
         dofs = np.flatnonzero(self.control[: self.owned]).astype(np.int32)
         start = self.problem.V.dofmap.index_map.local_range[0] * self.problem.V.dofmap.index_map_bs
         rows = PETSc.IS().createGeneral(dofs + start, comm=self.problem.mesh.mesh.comm)
-        Mg = M.createSubMatrix(rows, rows)
+        sub = A.createSubMatrix(rows, rows)
+        for obj in (rows, A):
+            obj.destroy()
+        return sub
+
+    def riesz(self, grad):
+        """The representative G of ``grad`` in the surface-mass inner product:
+        M_Γ G = grad on the control DOFs (CG, Jacobi)."""
+        dofs = np.flatnonzero(self.control[: self.owned])
+        Mg = self.on_controls(self._mass)
         rhs = Mg.createVecLeft()
         rhs.array[:] = grad[dofs]
         G = rhs.duplicate()
@@ -303,7 +312,7 @@ class FieldModel(BeadModel):
         f = dolfinx.fem.Function(self.problem.V)
         f.x.array[:] = out
         f.x.scatter_forward()
-        for obj in (ksp, G, rhs, Mg, rows, M):
+        for obj in (ksp, G, rhs, Mg):
             obj.destroy()
         return f.x.array.copy()
 

@@ -119,15 +119,9 @@ def _on_controls(model, controls, form):
     Controls order) as a scipy CSR matrix on rank 0 (None elsewhere)."""
     import scipy.sparse
 
-    V = model.problem.V
-    A = dolfinx.fem.petsc.assemble_matrix(compat.form(form))
-    A.assemble()
-    start = V.dofmap.index_map.local_range[0] * V.dofmap.index_map_bs
-    rows = PETSc.IS().createGeneral((controls.local + start).astype(np.int32), comm=controls.comm)
-    sub = A.createSubMatrix(rows, rows)
+    sub = model.on_controls(compat.form(form))
     indptr, indices, data = sub.getValuesCSR()
-    for obj in (sub, rows, A):
-        obj.destroy()
+    sub.destroy()
     parts = controls.comm.gather((indptr, indices, data), root=0)
     if controls.comm.rank != 0:
         return None
