@@ -165,11 +165,12 @@ def _run_to_sample(folder) -> dict | None:
     version wrote none); a missing folder, a run's working folder, or a run
     that did not converge is refused in one sentence."""
     from fibrousx.results import read_status
+    from fibrousx.run import is_working_folder
 
     folder = Path(folder)
     if not folder.is_dir():
         raise UserError(f"{folder}: no such run folder" if not folder.exists() else f"{folder}: is not a folder")
-    if folder.name.startswith(".") and ".running-" in folder.name:
+    if is_working_folder(folder):
         raise UserError(f"{folder}: is the working folder of a run that has not ended (or died); sample the run's "
                         "--out folder once it has ended")
     results = read_status(folder)

@@ -157,6 +157,20 @@ def prepare(out: Path, files=RUN_FILES) -> Path:
     return working_folder(out)
 
 
+#: What marks a working folder's name, ``.<name>.running-<pid>@<host>-…``.
+RUNNING = ".running-"
+
+
+def working_prefix(out: Path) -> str:
+    """The start of the names of ``out``'s working folders."""
+    return f".{out.name}{RUNNING}"
+
+
+def is_working_folder(folder: Path) -> bool:
+    """Whether ``folder`` is some run's working folder (:func:`working_folder`)."""
+    return folder.name.startswith(".") and RUNNING in folder.name
+
+
 def working_folder(out: Path) -> Path:
     """A new hidden working folder beside ``out``,
     ``.<name>.running-<pid>@<host>-…``, its parent made and the working
@@ -164,7 +178,7 @@ def working_folder(out: Path) -> Path:
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         remove_working_folders(out)
-        return Path(tempfile.mkdtemp(prefix=f".{out.name}.running-{os.getpid()}@{socket.gethostname()}-",
+        return Path(tempfile.mkdtemp(prefix=f"{working_prefix(out)}{os.getpid()}@{socket.gethostname()}-",
                                      dir=out.parent))
     except OSError as exc:
         raise UserError(f"cannot create the output folder {out}: {exc.strerror}") from None
@@ -176,7 +190,7 @@ def remove_working_folders(out: Path, abandoned_only: bool = True) -> list[Path]
     process on this host is dead, said in the log (killed by SIGKILL or the
     out-of-memory killer, it could not remove its own); otherwise all of them
     (a sweep's, for a case that only its worker, now ended, was running)."""
-    host, start = socket.gethostname(), f".{out.name}.running-"
+    host, start = socket.gethostname(), working_prefix(out)
     removed = []
     for folder in out.parent.glob(f"{glob.escape(start)}*"):
         if abandoned_only:

@@ -67,7 +67,7 @@ FILES = (*PARAMETRIC_FILES, "lcurve.png", "misfit.png", "tractions.bp")
 #: on the axisymmetric spheroid Gauss–Newton costs 3–7 times fewer
 #: assemblies (the README).
 METHODS = {"lbfgs": fit_field, "gauss-newton": fit_gauss_newton}
-#: The smallest norm divided by (a zero field's change is its norm).
+#: The floor of a norm that divides (the change of a zero field is its own norm).
 TINY = float(np.finfo(float).tiny)
 
 
@@ -196,7 +196,7 @@ def invert_field(case, beads_path, out, *, units=None, case_units=None, rotation
                       results, work, comm)
             if modal is not None:
                 results["basis"]["truncation"] = truncation_check(model, modal, in_model_units(used, model.R),
-                                                                  results, tangent_solver)
+                                                                  results, tangent_solver, max_iterations)
         finally:
             model.destroy()
 
@@ -311,7 +311,7 @@ def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, wher
              results["rms_residual"])
 
 
-def truncation_check(model, basis, scaled, results, tangent_solver) -> dict:
+def truncation_check(model, basis, scaled, results, tangent_solver, max_iterations) -> dict:
     """The fit at the chosen α again with twice the modes per component
     (:mod:`.surface_basis`), from the chosen fit: the relative L²(Γ) change
     of m, |c_2K − c_K| / |c_K| in the M-orthonormal nested bases, and the
@@ -325,7 +325,8 @@ def truncation_check(model, basis, scaled, results, tangent_solver) -> dict:
     model.alpha = results["alpha"]["value"]
     c = basis.coefficients(m, doubled=True)
     try:
-        fitted = fit_modal(model, scaled, m, drift, basis=basis, doubled=True, tangent_solver=tangent_solver)
+        fitted = fit_modal(model, scaled, m, drift, max_iterations, basis=basis, doubled=True,
+                           tangent_solver=tangent_solver)
     except ForwardFailure as exc:
         log.warning("[%s] the truncation check failed: %s", model.case.name, exc)
         return {"error": str(exc)}
@@ -335,9 +336,9 @@ def truncation_check(model, basis, scaled, results, tangent_solver) -> dict:
     out = {"modes": int(len(fitted["coefficients"])), "relative_change_m": change,
            "chi2": 2 * fitted["data"], "chi2_with_K": chosen["chi2"],
            "contractility_relative_change": (float(contractility / reference - 1) if reference else None),
-           "iterations": fitted["iterations"],
+           "iterations": fitted["iterations"], "success": fitted["success"], "message": fitted["message"],
            "counts": {k: v - before.get(k, 0) for k, v in model.counts.items()}}
     log.info("[%s] truncation check, %d modes against %d: m changes by %.3g (relative L²(Γ)), the contractility "
-             "by %.3g", model.case.name, out["modes"], results["basis"]["modes"], change,
-             out["contractility_relative_change"])
+             "by %s", model.case.name, out["modes"], results["basis"]["modes"], change,
+             f"{contractility / reference - 1:.3g}" if reference else "— (none at K)")
     return out
