@@ -129,6 +129,8 @@ def main():
     p.add_argument("--log-view", action="store_true", help="print PETSc's -log_view table")
     p.add_argument("--mesh-only", action="store_true", help="make and read the mesh, count the DOFs, no solve")
     p.add_argument("--fields", default=None, help="prefix of .npy files of the final displacement")
+    p.add_argument("--nested", action="store_true",
+                   help="nested iteration: load stepping with P1 on the same mesh, then P2 Newton at the full load")
     args = p.parse_args(take_petsc_options(sys.argv[1:]))
     comm = MPI.COMM_WORLD
     PETSc.Log.begin()
@@ -151,8 +153,8 @@ def main():
     t_forms = comm.allreduce(t_forms, op=MPI.MAX)
     before = event_seconds(comm)
     t2, cpu = time.perf_counter(), time.process_time()
-    steps = problem.solve(report=lambda s: comm.rank == 0 and print(
-        f"  load {s.load:.3f}: {'ok' if s.converged else 'cut back'}, {s.iterations} its, {s.seconds:.1f} s, "
+    steps = problem.solve(nested=args.nested, report=lambda s: comm.rank == 0 and print(
+        f"  P{s.degree or 2} load {s.load:.3f}: {'ok' if s.converged else 'cut back'}, {s.iterations} its, {s.seconds:.1f} s, "
         f"{s.reason}, checked residual {s.residual:.1e}, update {s.update:.1e}",
         flush=True))
     t_solve = comm.allreduce(time.perf_counter() - t2, op=MPI.MAX)
@@ -176,7 +178,7 @@ def main():
               f"{t_read:.1f} s; forms (JIT) and set-up {t_forms:.1f} s; solve {t_solve:.1f} s "
               f"(CPU time {cpu:.1f} s, the largest over ranks)")
         print(f"  load steps {len(ok)} accepted, {len(steps) - len(ok)} failed; Newton iterations "
-              f"{sum(s.iterations for s in steps)} ({', '.join(str(s.iterations) for s in ok)})")
+              f"{sum(s.iterations for s in steps)} ({', '.join(f'P{s.degree or 2} {s.iterations}' for s in ok)})")
         print(f"  Jacobian assemblies {counts.jacobians}, residual assemblies {counts.residuals}, "
               f"linear solves {counts.linear_solves}, CG iterations {counts.linear_iterations} "
               f"({counts.linear_iterations / max(counts.linear_solves, 1):.0f} per solve); states refused by the "

@@ -19,8 +19,10 @@ boundaries, solver), read from TOML or a dict.
     [boundaries]         boundary name = "fixed" | "roller" | "free"
     [solver]             degree, initial_increment, min_increment,
                          max_increment, max_elements (the estimated
-                         element count allowed, default 10⁶), [solver.petsc]
-                         options
+                         element count allowed, default 10⁶), nested
+                         (true: P1 load stepping, then one P2 Newton
+                         solve; :meth:`fibrousx.problem.CellProblem.solve`),
+                         [solver.petsc] options
     [measures]           lambda_c (aligned region; default the material's),
                          error_estimate ("coarser" or "finer": one more solve)
     name                 names the output folder: letters, digits, spaces
@@ -60,13 +62,16 @@ class CaseError(UserError):
 
 
 SECTIONS = ("schema", "name", "geometry", "material", "loading", "boundaries", "solver", "measures")
-SOLVER_KEYS = ("degree", "initial_increment", "min_increment", "max_increment", "max_elements", "petsc")
+SOLVER_KEYS = ("degree", "initial_increment", "min_increment", "max_increment", "max_elements", "nested", "petsc")
 MEASURES_KEYS = ("lambda_c", "error_estimate")
 
 #: Default limit on the estimated element count (``[solver] max_elements``):
 #: 400 times the largest mesh of the paper's studies (Fig. 3e, about 2.4e3
 #: triangles); P2 on 10⁶ elements is about 4·10⁶ unknowns in 2D and in 3D.
 MAX_ELEMENTS = 1_000_000
+
+#: Default of ``[solver] nested`` (nested iteration, degree 2 only).
+NESTED = False
 
 
 def _unknown(where, keys, allowed):
@@ -173,6 +178,8 @@ class Case:
     contraction: Load
     boundaries: dict = field(default_factory=dict)
     degree: int = 2
+    #: nested iteration: P1 load stepping, then one Newton solve at ``degree``
+    nested: bool = False
     stepping: dict = field(default_factory=dict)
     petsc_options: dict = field(default_factory=dict)
     lambda_c: float | None = None
@@ -204,6 +211,9 @@ class Case:
         petsc = _petsc(dict(validation.table("[solver] petsc", solver.pop("petsc", {}), CaseError)))
         limit = validation.check("[solver]", "max_elements", solver.pop("max_elements", MAX_ELEMENTS), int, lo=1,
                                  error=CaseError)
+        nested = validation.check("[solver]", "nested", solver.pop("nested", NESTED), bool, error=CaseError)
+        if nested and degree == 1:
+            raise CaseError("[solver] nested = true needs degree = 2 (it starts P2 Newton from P1 load stepping)")
         stepping = _stepping(solver)
         measures = _table(d, "measures", {})
         _unknown("measures", measures, MEASURES_KEYS)
@@ -221,7 +231,7 @@ class Case:
         if error_estimate:
             _element_guard(estimates.other_geometry(geometry, error_estimate, CaseError), limit)
         return cls(name=name, geometry=geometry, material=material, contraction=contraction,
-                   boundaries=boundaries, degree=degree, stepping=stepping, petsc_options=petsc,
+                   boundaries=boundaries, degree=degree, nested=nested, stepping=stepping, petsc_options=petsc,
                    lambda_c=lambda_c, error_estimate=error_estimate, source=d)
 
     @classmethod

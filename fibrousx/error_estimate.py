@@ -140,7 +140,7 @@ def estimate(case, problem, measures: dict, measure) -> dict:
                         comm=problem.mesh.mesh.comm, petsc_options=case.petsc_options)
     out["other_mesh"]["dofs"] = other.dofs()
     try:
-        other.solve(**case.stepping)
+        other.solve(nested=case.nested, **case.stepping)
         other_measures = measure(case, other)
     except (ConvergenceError, ValueError) as exc:  # collective (the solve; the measures' point searches)
         return {**out, "measures": None, "error": f"the {case.error_estimate} mesh's solve or measures failed: {exc}"}

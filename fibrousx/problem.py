@@ -219,8 +219,11 @@ class CellProblem:
         (benchmarks/bench_newton.py --nested: 5 and 7 P2 Newton iterations
         on the sphere and spheroid after 17 and 26 P1 ones on a quarter of
         the DOFs, against 17 and 27 P2 ones; CPU time 0.49 and 0.78 s
-        against 0.80 and 1.58 s; the fields within 5.6e-12 and 2.1e-10.)"""
-        if nested and self.degree > 1:
+        against 0.80 and 1.58 s; the fields within 5.6e-12 and 2.1e-10.)
+        At degree 1 there is nothing to nest: ``nested`` is refused."""
+        if nested and self.degree == 1:
+            raise ValueError("nested iteration needs degree 2 (P1 load stepping, then P2 Newton)")
+        if nested:
             return self._nested_solve(report, stepping)
         onset = getattr(getattr(self.material, "fibre_law", None), "lambda_1", None)
         if onset is not None and float(onset) > 1 and self.solver.kind != "ksponly":

@@ -424,7 +424,7 @@ def solver_settings(solver, case) -> dict:
     options = {k[len(solver.prefix):]: v for k, v in PETSc.Options().getAll().items() if k.startswith(solver.prefix)}
     defaults = {name: p.default for name, p in inspect.signature(continuation).parameters.items()
                 if isinstance(p.default, int | float) and not isinstance(p.default, bool)}
-    return {"degree": case.degree, "petsc_options": dict(sorted(options.items())),
+    return {"degree": case.degree, "nested": case.nested, "petsc_options": dict(sorted(options.items())),
             "stepping": {**defaults, **case.stepping}}
 
 
@@ -499,7 +499,7 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
                 log.log(progress, "[%s] [%-20s] load %6.3f (increment %.3g): %s in %d Newton iterations, %.2f s",
                         case.name, bar, step.load, step.increment, state, step.iterations, step.seconds)
 
-            problem.solve(report=report, **case.stepping)
+            problem.solve(report=report, nested=case.nested, **case.stepping)
             results["measures"] = measure(case, problem)
             if case.error_estimate:
                 results["error_estimate"] = error_estimate.estimate(case, problem, results["measures"], measure)

@@ -191,7 +191,9 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method
     a, b = np.array(whole["surface_displacement"]["value"]), np.array(resumed["surface_displacement"]["value"])
     print("resume", method, np.abs(a - b).max() / np.abs(a).max(), abs(whole["chi2"] - resumed["chi2"]) / whole["chi2"],
           len(whole["misfit_history"]), len(resumed["misfit_history"]))
-    assert resumed["misfit_history"][0]["iteration"] == 1 and len(resumed["misfit_history"]) >= fewest
+    iterations = [h["iteration"] for h in resumed["misfit_history"]]
+    assert iterations[0] == (0 if modal else 1) and len(iterations) >= fewest
+    assert iterations == sorted(set(iterations)), iterations  # the basis's resumed start was recorded twice
     assert np.abs(a - b).max() < m_tolerance * np.abs(a).max()
     assert abs(whole["chi2"] - resumed["chi2"]) < chi2_tolerance * whole["chi2"]
 

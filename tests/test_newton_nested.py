@@ -108,3 +108,51 @@ def test_a_composed_snes_starting_at_the_full_load_is_checked(spheroids):
     print(f"difference {difference:.2e}; {[(s.degree, s.iterations) for s in steps]}; check {check}")
     assert all(s.converged for s in steps) and max(check) <= 1e-8
     assert steps[-1].iterations <= 9 and difference < 1.5e-10
+
+
+SMALL_CASE = {"geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 2 / 3, "L": 20.0, "h_cell": 0.2,
+                           "growth": 0.2},
+              "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0, "lambda_c": 1.04, "m": 30.0},
+              "loading": {"volume_contraction": 0.55, "beta": 1.0}}
+
+
+@pytest.mark.parametrize("solver, message", [
+    ({"nested": True, "degree": 1}, r"\[solver\] nested = true needs degree = 2"),
+    ({"nested": "yes"}, r"\[solver\] nested = 'yes': must be true or false"),
+])
+def test_a_case_refuses_nested_iteration_it_cannot_do(solver, message):
+    """Nested iteration at degree 1 (nothing to nest: before, ``nested`` was
+    ignored there) and a nested flag that is not a boolean are one sentence."""
+    from fibrousx.case import Case, CaseError
+
+    with pytest.raises(CaseError, match=message):
+        Case.from_dict({**SMALL_CASE, "solver": solver})
+    with pytest.raises(ValueError, match="needs degree 2"):
+        CellProblem(AxisymmetricCell(L=5.0, h_cell=0.5, growth=0.5), MATERIAL, Contraction.from_volume(0.1, 0.0),
+                    degree=1).solve(nested=True)
+
+
+def test_a_nested_case_records_its_p1_and_p2_steps(tmp_path, spheroids):
+    """`[solver] nested = true` runs the case by nested iteration: results.json
+    says so under solver, its steps are the P1 ones (degree 1) then one P2
+    solve at the full load, and the measures are those of the P2 load
+    stepping (the same field to 1.5e-10: the reach X_t within 1e-6 R)."""
+    import json
+
+    import fibrousx.run
+    from fibrousx.case import Case
+
+    results = {}
+    for nested in (False, True):
+        case = Case.from_dict({**SMALL_CASE, "name": f"n{nested}", "solver": {"nested": nested}})
+        fibrousx.run.run(case, tmp_path / str(nested), fields=False, quiet=True)
+        results[nested] = json.loads((tmp_path / str(nested) / "results.json").read_text())
+    nested = results[True]
+    assert nested["status"] == "converged" and nested["solver"]["nested"] is True
+    assert results[False]["solver"]["nested"] is False
+    degrees = [s["degree"] for s in nested["steps"]]
+    assert degrees[-1] is None and set(degrees[:-1]) == {1} and nested["steps"][-1]["load"] == 1.0
+    assert [s["iterations"] for s in nested["steps"]] == [s.iterations for s in spheroids[True][0]]
+    reach, reach0 = nested["measures"]["X_t_over_R"], results[False]["measures"]["X_t_over_R"]
+    print(f"X_t/R nested {reach}, load stepping {reach0}")
+    assert reach == pytest.approx(reach0, abs=1e-6)

@@ -318,10 +318,11 @@ class ModalMisfit:
         data, reg = self.terms(x)
         value = data + self.model.alpha * reg
         self.history.append(value)
+        k = len(self.history) - 1  # the first Jacobian is at the start: iteration 0
         if self.on_iteration:
-            self.on_iteration(len(self.history), *self.split(x), value, data, reg)
+            self.on_iteration(k, *self.split(x), value, data, reg)
         if self.log:
-            self.log(f"α = {self.model.alpha:.4g}, iteration {len(self.history)}: J = {value:.6g} "
+            self.log(f"α = {self.model.alpha:.4g}, iteration {k}: J = {value:.6g} "
                      f"(½χ² = {data:.6g}, ½∫|∇m|² = {reg:.4g}; {self.phi.shape[1]} modes)")
 
 
