@@ -154,8 +154,8 @@ def main():
     before = event_seconds(comm)
     t2, cpu = time.perf_counter(), time.process_time()
     steps = problem.solve(nested=args.nested, report=lambda s: comm.rank == 0 and print(
-        f"  P{s.degree or 2} load {s.load:.3f}: {'ok' if s.converged else 'cut back'}, {s.iterations} its, {s.seconds:.1f} s, "
-        f"{s.reason}, checked residual {s.residual:.1e}, update {s.update:.1e}",
+        f"  P{s.degree or 2} load {s.load:.3f}: {'ok' if s.converged else 'cut back'}, {s.iterations} its, "
+        f"{s.seconds:.1f} s, {s.reason}, checked residual {s.residual:.1e}, update {s.update:.1e}",
         flush=True))
     t_solve = comm.allreduce(time.perf_counter() - t2, op=MPI.MAX)
     cpu = comm.allreduce(time.process_time() - cpu, op=MPI.MAX)
