@@ -249,11 +249,15 @@ def error_of(bar) -> float | None:
 def resolved(bar) -> bool:
     """Whether an error bar sought on a mesh family was found: not for a
     failed member (:class:`Failed`), nor for a record without an error
-    that is no bound (a member without a value); True for any other (a
-    plain number, none sought)."""
+    (a member without a value; a value on the finest mesh whose coarser
+    members are bounds: it has no error bar, which must not count as 0);
+    True for a bound on the finest mesh (it needs none) and for any other
+    (a plain number, none sought)."""
     if isinstance(bar, Failed):
         return False
-    return not isinstance(bar, GridConvergence) or bar.bound is not None or math.isfinite(bar.error)
+    if isinstance(bar, GridConvergence) and bar.bound is not None:
+        return 1 in bar.censored_on
+    return not isinstance(bar, GridConvergence) or math.isfinite(bar.error)
 
 
 def _names(expect: str) -> set[str]:

@@ -90,7 +90,7 @@ class GridConvergence:
     (r21, r32), the ``band`` of orders accepted and the ``formal`` order
     Roache's error of a sequence not in the asymptotic range uses.  ``bound``
     is ">" when the measure is censored (known only to exceed ``value``) on
-    some mesh."""
+    some mesh, ``censored_on`` which (1 = finest)."""
 
     value: float
     order: float
@@ -103,6 +103,7 @@ class GridConvergence:
     band: tuple[float, ...] = BAND
     formal: float = math.nan
     bound: str | None = None
+    censored_on: tuple[int, ...] = ()
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -209,7 +210,8 @@ def censored_record(values, ratios, band=BAND) -> GridConvergence:
     meshes = f"mesh{'es' if len(bounds) > 1 else ''} {', '.join(map(str, bounds))}"
     return GridConvergence(plain[0], math.nan, math.nan, False,
                            f"censored (a bound: the level lies past the boundary) on {meshes} (1 = finest)",
-                           values=tuple(plain), ratios=tuple(ratios), band=tuple(band), bound=">")
+                           values=tuple(plain), ratios=tuple(ratios), band=tuple(band), bound=">",
+                           censored_on=tuple(bounds))
 
 
 def on_mesh_family(run_case, geometry, factors=FACTORS, band=BAND, formal=None) -> dict:

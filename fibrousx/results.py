@@ -188,8 +188,9 @@ def value(x) -> Value:
 
 #: The format of study results this fibrousx writes and reads; format 1 was
 #: the untyped results.json of the studies before (no "format" key), format
-#: 2 had no error bars from mesh families (:mod:`fibrousx.gridconvergence`).
-FORMAT = 3
+#: 2 had no error bars from mesh families (:mod:`fibrousx.gridconvergence`),
+#: format 3 did not say on which members a censored record is a bound.
+FORMAT = 4
 
 
 class ResultsFormatError(UserError):

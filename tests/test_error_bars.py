@@ -95,11 +95,14 @@ def test_censored_and_failed_families_are_bounds_and_failures_not_numbers():
                                   (math.sqrt(2), math.sqrt(2)))
     entry = {**ENTRY, "paper": 8.0, "precision": 0.5}
     c = claims.evaluate(entry, {"toy": Toy(9.0, censored)})
-    assert c.error is None and c.verdict == DIFFERS  # |9 − 8| > 0 + 0.5: the error bar counts as 0
+    # |9 − 8| > 0.5, but the value has no error bar (its coarser members are bounds); it counted as 0 (differs)
+    assert c.error is None and c.verdict == NOT_COMPARABLE
+    assert claims.evaluate({**entry, "paper": 9.2}, {"toy": Toy(9.0, censored)}).verdict == REPRODUCED
     row = report.cells(c)
     assert row["ours ± error"] == "9 R"
     assert "censored (a bound: the level lies past the boundary) on meshes 2, 3" in row["order"]
-    bound = claims.evaluate(entry, {"toy": Toy(Censored(">", 10.0), censored)})
+    everywhere = gc.censored_record([{"bound": ">", "value": 10.0}] * 3, (math.sqrt(2), math.sqrt(2)))
+    bound = claims.evaluate(entry, {"toy": Toy(Censored(">", 10.0), everywhere)})
     assert bound.verdict == DIFFERS and report.cells(bound)["ours ± error"] == "> 10 R (beyond the domain)"
     failed = claims.evaluate(ENTRY, {"toy": Toy(3.52, Failed("x (mesh family, size × 2)", "diverged"))})
     assert failed.verdict == REPRODUCED and failed.error is None  # |0.02| ≤ 0.05 without an error bar
