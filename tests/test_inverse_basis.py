@@ -43,6 +43,36 @@ def test_modes_are_mass_orthonormal_and_diagonalise_the_regulariser():
     model.destroy()
 
 
+def test_large_surfaces_take_the_lowest_modes_by_arpack(monkeypatch):
+    """Beyond DENSE_LIMIT control DOFs per component the lowest modes come
+    from ARPACK (shift-invert): the same K per component, the same
+    eigenvalues and the same modes (up to sign) as the dense solution, and
+    M-orthonormal (measured: eigenvalues to 3.3e-15 of the largest, modes
+    to 1.3e-14, Φᵀ M Φ to 8.9e-16; tolerances 1e-9, 1e-7, 1e-12: ARPACK's
+    own tolerance is machine precision), with the default rule and with
+    --modes."""
+    from fibrousx.inverse import surface_basis
+    from fibrousx.inverse.field import Controls, FieldModel
+
+    model = FieldModel(case(), shell(200))
+    controls = Controls(model)
+    for modes in (None, 4):
+        dense = surface_basis.SurfaceBasis(model, controls, modes)
+        with monkeypatch.context() as m:
+            m.setattr(surface_basis, "DENSE_LIMIT", 10)
+            sparse = surface_basis.SurfaceBasis(model, controls, modes)
+        assert sparse.per_component == dense.per_component
+        (phi, mu), (phi0, mu0) = sparse.select(doubled=True), dense.select(doubled=True)
+        gram = phi.T @ np.array([sparse.mass_times(phi[:, j]) for j in range(phi.shape[1])]).T
+        signs = np.sign(np.sum(phi * phi0, axis=0))
+        print(modes, sparse.per_component, np.abs(mu - mu0).max() / mu0.max(),
+              np.abs(phi * signs - phi0).max() / np.abs(phi0).max(), np.abs(gram - np.eye(len(mu))).max())
+        assert np.abs(mu - mu0).max() < 1e-9 * mu0.max()
+        assert np.abs(phi * signs - phi0).max() < 1e-7 * np.abs(phi0).max()
+        assert np.abs(gram - np.eye(len(mu))).max() < 1e-12
+    model.destroy()
+
+
 @pytest.mark.mpi
 def test_reduced_jacobian_against_finite_differences():
     """|F(x + h p) − F(x) − h J p| falls as h² (F the modal residual vector

@@ -15,8 +15,12 @@ and the modes are M-orthonormal (Φᵀ M Φ = I), so that in the basis
 
 and α means what it means for the full field control.  The eigenproblem is
 small (the surface's DOFs): A and M are assembled, gathered to rank 0 and
-solved there by scipy.linalg.eigh, once per mesh; rank 0 broadcasts the
-modes.
+solved there, once per mesh, by scipy.linalg.eigh (dense) up to
+:data:`DENSE_LIMIT` control DOFs per component and by ARPACK beyond
+(scipy.sparse.linalg.eigsh in shift-invert mode for the lowest modes only;
+a grid Laplacian of 3 025 DOFs, 2 cores shared with a test run: dense 43 s,
+ARPACK 0.30 s for its 50 modes; 19 881 DOFs, 414 modes: ARPACK 90 s, dense
+would need 6 GB); rank 0 broadcasts the modes.
 
 K, the modes per displacement component: by default those of wavelength
 2π/√μ_j at least the mean bead spacing s = (V/N)^{1/3} (V the volume of the
@@ -108,6 +112,49 @@ def bead_spacing(x) -> float:
                        "undefined; give --modes K")
 
 
+#: The control DOFs per component up to which the eigenproblem is solved
+#: dense (every mode; 1.5 s at 1 024 DOFs); beyond, only the lowest modes, by ARPACK.
+DENSE_LIMIT = 1000
+
+
+def lowest_modes(A, M, count=None, cutoff=None):
+    """(μ, φ) ascending, M-orthonormal, of A φ = μ M φ (scipy sparse, A
+    positive semidefinite, M positive definite): the ``count`` lowest, or
+    (``cutoff``) those with μ ≤ cutoff and as many again above them (the
+    truncation check's 2K).  Dense up to :data:`DENSE_LIMIT` DOFs or where
+    all but one are asked for; else ARPACK in shift-invert mode about a
+    shift below 0 (A is singular: a constant mode), asking for more modes
+    until one above the cutoff is found."""
+    import scipy.linalg
+    import scipy.sparse.linalg
+
+    n = A.shape[0]
+
+    def dense():
+        mu, phi = scipy.linalg.eigh(A.toarray(), M.toarray())
+        return mu, phi
+
+    if n <= DENSE_LIMIT:
+        mu, phi = dense()
+    else:
+        shift = -0.01 * A.diagonal().sum() / M.diagonal().sum()
+        k = count if count is not None else 4 * MIN_MODES
+        while True:
+            if k >= n - 1:  # ARPACK needs k < n
+                mu, phi = dense()
+                break
+            mu, phi = scipy.sparse.linalg.eigsh(A, k=k, M=M, sigma=shift, which="LM")
+            order = np.argsort(mu)
+            mu, phi = mu[order], phi[:, order]
+            if count is not None:
+                break
+            below = int(np.sum(mu <= cutoff))
+            if below < k and 2 * max(below, MIN_MODES) <= k:
+                break
+            k = max(2 * k, 2 * max(below, MIN_MODES) + 1)
+    return np.maximum(mu, 0.0), phi  # a constant mode's round-off
+
+
 def default_modes(mu, spacing) -> int:
     """The modes of wavelength 2π/√μ at least ``spacing`` (module docstring),
     at least :data:`MIN_MODES`."""
@@ -135,8 +182,6 @@ class SurfaceBasis:
     the default rule), and twice as many for the truncation check."""
 
     def __init__(self, model, controls, modes=None):
-        import scipy.linalg
-
         self.model, self.controls, self.requested = model, controls, modes
         comm = controls.comm
         self.spacing = bead_spacing(model.x / model.R) if modes is None else None
@@ -149,8 +194,8 @@ class SurfaceBasis:
             found = []
             for k in np.unique(component):
                 idx = np.flatnonzero(component == k)
-                mu, phi = scipy.linalg.eigh(A[idx][:, idx].toarray(), M[idx][:, idx].toarray())
-                mu = np.maximum(mu, 0.0)  # a constant mode's round-off
+                mu, phi = lowest_modes(A[idx][:, idx], M[idx][:, idx], count=modes and min(2 * modes, len(idx)),
+                                       cutoff=None if modes else (2 * math.pi / self.spacing) ** 2)
                 K = min(modes or default_modes(mu, self.spacing), len(idx))
                 keep = min(2 * K, len(idx))
                 full = np.zeros((controls.size, keep))
