@@ -250,8 +250,8 @@ class SurfaceBasis:
                 "modes": int(sum(self.per_component)), "requested_modes": self.requested,
                 "bead_spacing": self.spacing,
                 "shortest_wavelength": float(2 * math.pi / math.sqrt(mu.max())) if mu.max() > 0 else None,
-                "rule": f"modes of wavelength 2π/√μ ≥ the bead spacing (V_hull/N)^(1/3), at least {MIN_MODES} "
-                        "per component, unless --modes"}
+                "rule": f"modes of wavelength 2π/√μ ≥ the bead spacing (V_hull/N)^(1/3), or (A_hull/N)^(1/2) for "
+                        f"beads in one plane, at least {MIN_MODES} per component, unless --modes"}
 
 
 def direct_solver(model):
