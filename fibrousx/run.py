@@ -496,8 +496,9 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
                 results["steps"].append(step.__dict__)
                 state = "converged" if step.converged else f"diverged (SNES reason {step.reason}), cutting back"
                 bar = "#" * int(20 * step.load) if step.converged else ""
-                log.log(progress, "[%s] [%-20s] load %6.3f (increment %.3g): %s in %d Newton iterations, %.2f s",
-                        case.name, bar, step.load, step.increment, state, step.iterations, step.seconds)
+                log.log(progress, "[%s] [%-20s] %sload %6.3f (increment %.3g): %s in %d Newton iterations, %.2f s",
+                        case.name, bar, "P1 " if step.degree == 1 else "", step.load, step.increment, state,
+                        step.iterations, step.seconds)
 
             problem.solve(report=report, nested=case.nested, **case.stepping)
             results["measures"] = measure(case, problem)

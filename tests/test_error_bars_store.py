@@ -1,7 +1,8 @@
 """The mesh-family store reads a member back only if today's code made it
 (fibrousx.studies.member_key): a member finished before a change of the
 solver or of a measure is solved again, not mixed with a finest member
-solved today.  Synthetic members written into a store; no solve."""
+solved today, and is removed from the store.  Synthetic members written
+into a store; no solve."""
 
 from fibrousx import gridconvergence as gc
 from fibrousx import studies
@@ -33,10 +34,14 @@ def test_a_member_made_by_other_code_is_not_read_back(tmp_path, monkeypatch):
     today = studies.family_members({"sphere": finest}, out)["sphere"]
     assert [m.measures["X_t_over_R"] for m in today] == [8.5, 9.0, 9.5]
 
+    old = sorted(p.name for p in store.iterdir() if p.is_dir())
+    (store / "notes").mkdir()  # not a member: kept
     monkeypatch.setattr(studies, "source_digest", lambda: "0123456789abcdef")  # another fibrousx
     changed = studies.family_members({"sphere": finest}, out)["sphere"]
     assert isinstance(changed, Failed) and "mesh family" in changed.failed
     assert len(asked) == 2 and not set(asked[1]) & set(asked[0])  # new folders for both members
+    # the members of the other code are never read back again: removed (before, the store kept them)
+    assert len(old) == 2 and sorted(p.name for p in store.iterdir()) == ["notes"]
 
 
 def test_the_member_key_carries_the_source_digest():

@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import logging
+import re
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,6 +28,8 @@ import numpy as np
 
 from fibrousx import gridconvergence
 from fibrousx.results import Failed, StudyResult, read_status, source_digest
+
+log = logging.getLogger(__name__)
 
 HERE = Path(__file__).parent
 
@@ -118,6 +123,28 @@ def family_store(out) -> Path:
     return Path(out).absolute().parent / "mesh_family"
 
 
+#: A member's folder in the store: case hash, mesh key, source digest (:func:`member_key`).
+MEMBER_FOLDER = re.compile(r"^[0-9a-f]{16}-[0-9a-f]{16}-(?P<digest>[0-9a-f]{16})$")
+
+
+def prune_store(store: Path) -> list[Path]:
+    """Remove the members in ``store`` made by other code than today's (a
+    digest other than :func:`fibrousx.results.source_digest`: never read
+    back, :func:`member_key`); returns them.  Rank 0 only (the others
+    return [])."""
+    from mpi4py import MPI
+
+    if MPI.COMM_WORLD.rank != 0 or not store.is_dir():
+        return []
+    stale = [p for p in store.iterdir() if p.is_dir() and (m := MEMBER_FOLDER.match(p.name))
+             and m["digest"] != source_digest()]
+    for p in stale:
+        shutil.rmtree(p, ignore_errors=True)
+    if stale:
+        log.info("removed %d mesh-family member(s) made by other code from %s", len(stale), store)
+    return stale
+
+
 def member_key(d: dict) -> str:
     """The folder of a mesh-family member in the store: its case hash, its
     mesh's key (the geometry's parameters, the gmsh version and the
@@ -157,6 +184,7 @@ def family_members(finest: dict[str, Solved], out, factors=gridconvergence.FACTO
     keys = {m: member_key(d) for m, d in members.items()}
     unique = {keys[m]: {**d, "name": keys[m]} for m, d in members.items()}  # same parameters: one family
     store = family_store(out)
+    prune_store(store)
     if measures:
         for key, d in unique.items():
             if not sweep.finished(store / key, d):
