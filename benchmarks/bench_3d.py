@@ -129,8 +129,9 @@ def main():
     p.add_argument("--log-view", action="store_true", help="print PETSc's -log_view table")
     p.add_argument("--mesh-only", action="store_true", help="make and read the mesh, count the DOFs, no solve")
     p.add_argument("--fields", default=None, help="prefix of .npy files of the final displacement")
-    p.add_argument("--nested", action="store_true",
-                   help="nested iteration: load stepping with P1 on the same mesh, then P2 Newton at the full load")
+    p.add_argument("--nested", action=argparse.BooleanOptionalAction, default=None,
+                   help="nested iteration (P1 load stepping on the same mesh, then P2 Newton at the full "
+                   "load), or not; default: CellProblem.nests (nested for FibrousWang)")
     args = p.parse_args(take_petsc_options(sys.argv[1:]))
     comm = MPI.COMM_WORLD
     PETSc.Log.begin()

@@ -5,14 +5,15 @@ residual assemblies, linear solves, wall time to the full load.
     stack/run python3 benchmarks/bench_newton.py spheroid -fibrousx_snes_linesearch_type cp \
         -fibrousx_snes_linesearch_max_it 2                          # a line search instead of full steps
     stack/run python3 benchmarks/bench_newton.py sphere --initial-increment 0.5
-    stack/run python3 benchmarks/bench_newton.py sphere spheroid --nested   # P1 load stepping, then P2 Newton
+    stack/run python3 benchmarks/bench_newton.py sphere spheroid --no-nested   # P2 load stepping only
     stack/run python3 benchmarks/bench_newton.py octant --h 0.2     # 3D (CG + GAMG), 43 218 DOFs
 
 Cases, material and meshes as in ``benchmarks/bench_cells.py`` (λc = 1.04,
 χ = 50, m = 30, default λt, L/R = 20, 55 % volume contraction, h = R/20 at
-the cell, P2; the octant h = R/10 unless ``--h``).  ``--nested``: the load stepping with P1 elements on the
-same mesh, then one P2 Newton solve at the full load from the interpolated P1 field
-(:meth:`fibrousx.problem.CellProblem.solve`); iterations are printed per degree and
+the cell, P2; the octant h = R/10 unless ``--h``).  Nested iteration, the default for this law
+(``--no-nested``: not): the load stepping with P1 elements on the same mesh, then one P2 Newton solve
+at the full load from the interpolated P1 field (:meth:`fibrousx.problem.CellProblem.solve`);
+iterations are printed per degree and
 assemblies and linear solves per system size.  Every count includes the failed attempts, the check's
 extra linear solve (:meth:`fibrousx.solver.NewtonSolver.check`) and the
 step control's linearised first step (one Newton iteration); with LU
@@ -126,7 +127,7 @@ def timed_problem(geometry, contraction):
     return problem, mesh_seconds[0], time.perf_counter() - t0 - mesh_seconds[0]
 
 
-def run(case, fields=None, h=None, nested=False, **stepping):
+def run(case, fields=None, h=None, nested=None, **stepping):
     comm = MPI.COMM_WORLD
     counts = Counts()
     counts.install()
@@ -174,8 +175,9 @@ def main():
     p.add_argument("--max-increment", type=float, default=None)
     p.add_argument("--easy-iterations", type=int, default=None)
     p.add_argument("--max-stretch-change", type=float, default=None)
-    p.add_argument("--nested", action="store_true",
-                   help="nested iteration: load stepping with P1 on the same mesh, then P2 Newton at the full load")
+    p.add_argument("--nested", action=argparse.BooleanOptionalAction, default=None,
+                   help="nested iteration (P1 load stepping on the same mesh, then P2 Newton at the full "
+                   "load), or not; default: CellProblem.nests (nested for FibrousWang)")
     args = p.parse_args(take_petsc_options(sys.argv[1:]))
     stepping = {k: v for k, v in (("initial_increment", args.initial_increment), ("growth", args.growth),
                                   ("easy_iterations", args.easy_iterations),

@@ -1,6 +1,6 @@
 """Wall time of the full-resolution Fig. 3e phase diagram (6 × 6 cases).
 
-    stack/run python3 benchmarks/bench_phase_diagram.py [--workers 2] [--quick] [--nested]
+    stack/run python3 benchmarks/bench_phase_diagram.py [--workers 2] [--quick] [--nested | --no-nested]
 
 Runs the shipped study file fig3e.toml into a fresh temporary folder (so
 nothing is resumed) and prints each case's time and Newton iterations, the
@@ -24,13 +24,14 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--quick", action="store_true")
-    p.add_argument("--nested", action="store_true", help="[solver] nested = true: P1 load stepping, then P2 Newton")
+    p.add_argument("--nested", action=argparse.BooleanOptionalAction, default=None,
+                   help="[solver] nested = true / false (default: the case's default, nested for FibrousWang)")
     args = p.parse_args()
     import fibrousx.studies
 
     study = sweep.load(Path(fibrousx.studies.__file__).with_name("fig3e.toml"), quick=args.quick)
-    if args.nested:
-        study["base"].setdefault("solver", {})["nested"] = True
+    if args.nested is not None:
+        study["base"].setdefault("solver", {})["nested"] = args.nested
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()

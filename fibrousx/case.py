@@ -21,7 +21,8 @@ boundaries, solver), read from TOML or a dict.
                          max_increment, max_elements (the estimated
                          element count allowed, default 10⁶), nested
                          (true: P1 load stepping, then one P2 Newton
-                         solve; :meth:`fibrousx.problem.CellProblem.solve`),
+                         solve; the default for a fibre law that switches
+                         on, :meth:`fibrousx.problem.CellProblem.nests`),
                          [solver.petsc] options
     [measures]           lambda_c (aligned region; default the material's),
                          error_estimate ("coarser" or "finer": one more solve)
@@ -70,8 +71,6 @@ MEASURES_KEYS = ("lambda_c", "error_estimate")
 #: triangles); P2 on 10⁶ elements is about 4·10⁶ unknowns in 2D and in 3D.
 MAX_ELEMENTS = 1_000_000
 
-#: Default of ``[solver] nested`` (nested iteration, degree 2 only).
-NESTED = False
 
 
 def _unknown(where, keys, allowed):
@@ -179,7 +178,8 @@ class Case:
     boundaries: dict = field(default_factory=dict)
     degree: int = 2
     #: nested iteration: P1 load stepping, then one Newton solve at ``degree``
-    nested: bool = False
+    #: (None: where the step control applies, :meth:`fibrousx.problem.CellProblem.nests`)
+    nested: bool | None = None
     stepping: dict = field(default_factory=dict)
     petsc_options: dict = field(default_factory=dict)
     lambda_c: float | None = None
@@ -211,7 +211,8 @@ class Case:
         petsc = _petsc(dict(validation.table("[solver] petsc", solver.pop("petsc", {}), CaseError)))
         limit = validation.check("[solver]", "max_elements", solver.pop("max_elements", MAX_ELEMENTS), int, lo=1,
                                  error=CaseError)
-        nested = validation.check("[solver]", "nested", solver.pop("nested", NESTED), bool, error=CaseError)
+        nested = validation.check("[solver]", "nested", solver.pop("nested", None), bool, optional=True,
+                                  error=CaseError)
         if nested and degree == 1:
             raise CaseError("[solver] nested = true needs degree = 2 (it starts P2 Newton from P1 load stepping)")
         stepping = _stepping(solver)

@@ -196,7 +196,22 @@ class CellProblem:
         C = np.asarray(self._C.eval(mesh, cells)).reshape(-1, 3, 3)
         return np.sqrt(np.maximum(np.linalg.eigvalsh(C)[:, -1], 0.0))
 
-    def solve(self, report=None, *, nested=False, **stepping):
+    def switch_on(self) -> float | None:
+        """The stretch λ1 = λc − λt/2 > 1 at which this problem's fibres
+        switch on (:class:`fibrousx.fibre_laws.SmoothedPiecewise`), where
+        the load stepping's step control applies; None otherwise (another
+        law, or ``snes_type = ksponly``: one linear solve per step)."""
+        onset = getattr(getattr(self.material, "fibre_law", None), "lambda_1", None)
+        if onset is None or float(onset) <= 1 or self.solver.kind == "ksponly":
+            return None
+        return float(onset)
+
+    def nests(self, nested=None) -> bool:
+        """Whether :meth:`solve` with ``nested`` uses nested iteration: as
+        asked, or (None) at degree 2 where the step control applies."""
+        return self.degree > 1 and self.switch_on() is not None if nested is None else bool(nested)
+
+    def solve(self, report=None, *, nested=None, **stepping):
         """Load-stepped solve to the full contraction; returns the steps.
 
         A material whose fibres switch on at a stretch λ1 = λc − λt/2 > 1
@@ -210,7 +225,8 @@ class CellProblem:
         any of these.  Not with ``snes_type = ksponly``, one linear solve per
         step, which the linearised first step would make two.
 
-        ``nested`` (nested iteration, for degree > 1): the load stepping
+        ``nested`` (nested iteration, for degree > 1; None: :meth:`nests`
+        decides, by default where the step control applies): the load stepping
         runs on P1 elements on the same mesh, and its displacement,
         interpolated, starts one Newton solve at the full load at this
         degree (the last step returned; the P1 steps before it have
@@ -220,14 +236,14 @@ class CellProblem:
         on the sphere and spheroid after 17 and 26 P1 ones on a quarter of
         the DOFs, against 17 and 27 P2 ones; CPU time 0.49 and 0.78 s
         against 0.80 and 1.58 s; the fields within 5.6e-12 and 2.1e-10.)
-        At degree 1 there is nothing to nest: ``nested`` is refused."""
+        At degree 1 there is nothing to nest: ``nested = True`` is refused."""
         if nested and self.degree == 1:
             raise ValueError("nested iteration needs degree 2 (P1 load stepping, then P2 Newton)")
-        if nested:
+        if self.nests(nested):
             return self._nested_solve(report, stepping)
-        onset = getattr(getattr(self.material, "fibre_law", None), "lambda_1", None)
-        if onset is not None and float(onset) > 1 and self.solver.kind != "ksponly":
-            stepping = {"max_stretch_change": float(onset) - 1, **STEP_CONTROL, **stepping}
+        onset = self.switch_on()
+        if onset is not None:
+            stepping = {"max_stretch_change": onset - 1, **STEP_CONTROL, **stepping}
         return continuation(self.solver, self.set_load, report=report, stretch=self.largest_stretch, **stepping)
 
     def _nested_solve(self, report, stepping):
@@ -243,7 +259,7 @@ class CellProblem:
                 report(steps[-1])
 
         try:
-            coarse.solve(coarse_report, **stepping)
+            coarse.solve(coarse_report, nested=False, **stepping)
             self.u.interpolate(coarse.u)
             self.u.x.scatter_forward()
         except ConvergenceError:  # the stepping below, at this degree, from the start
@@ -261,7 +277,7 @@ class CellProblem:
                 return steps
             self.u.x.array[:] = start
         self.set_load(0.0)
-        return steps + self.solve(report, **stepping)
+        return steps + self.solve(report, nested=False, **stepping)
 
     def dofs(self) -> int:
         return self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs

@@ -424,7 +424,7 @@ def solver_settings(solver, case) -> dict:
     options = {k[len(solver.prefix):]: v for k, v in PETSc.Options().getAll().items() if k.startswith(solver.prefix)}
     defaults = {name: p.default for name, p in inspect.signature(continuation).parameters.items()
                 if isinstance(p.default, int | float) and not isinstance(p.default, bool)}
-    return {"degree": case.degree, "nested": case.nested, "petsc_options": dict(sorted(options.items())),
+    return {"degree": case.degree, "petsc_options": dict(sorted(options.items())),
             "stepping": {**defaults, **case.stepping}}
 
 
@@ -484,7 +484,7 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
             problem = CellProblem(case.geometry, case.material, case.contraction, degree=case.degree,
                                   boundaries=case.boundaries, comm=comm, petsc_options=case.petsc_options)
             results["petsc_options_from_command_line"] = problem.solver.options_from_command_line
-            results["solver"] = solver_settings(problem.solver, case)
+            results["solver"] = {**solver_settings(problem.solver, case), "nested": problem.nests(case.nested)}
             results["mesh"] = {**problem.mesh.statistics(), "quality": mesh_quality.quality_report(problem.mesh)}
             results["dofs"] = problem.dofs()
             results["load"] = problem.load_report

@@ -133,8 +133,8 @@ def test_a_case_refuses_nested_iteration_it_cannot_do(solver, message):
 
 
 def test_a_nested_case_records_its_p1_and_p2_steps(tmp_path, spheroids):
-    """`[solver] nested = true` runs the case by nested iteration: results.json
-    says so under solver, its steps are the P1 ones (degree 1) then one P2
+    """`[solver] nested = true` (and the default, for this fibre law) runs the
+    case by nested iteration: results.json says so under solver, its steps are the P1 ones (degree 1) then one P2
     solve at the full load, and the measures are those of the P2 load
     stepping (the same field to 1.5e-10: the reach X_t within 1e-6 R)."""
     import json
@@ -143,13 +143,16 @@ def test_a_nested_case_records_its_p1_and_p2_steps(tmp_path, spheroids):
     from fibrousx.case import Case
 
     results = {}
-    for nested in (False, True):
-        case = Case.from_dict({**SMALL_CASE, "name": f"n{nested}", "solver": {"nested": nested}})
+    for nested in (False, True, None):  # None: the default, nested for this fibre law
+        case = Case.from_dict({**SMALL_CASE, "name": f"n{nested}",
+                               "solver": {} if nested is None else {"nested": nested}})
         fibrousx.run.run(case, tmp_path / str(nested), fields=False, quiet=True)
         results[nested] = json.loads((tmp_path / str(nested) / "results.json").read_text())
     nested = results[True]
     assert nested["status"] == "converged" and nested["solver"]["nested"] is True
-    assert results[False]["solver"]["nested"] is False
+    assert results[False]["solver"]["nested"] is False and results[None]["solver"]["nested"] is True
+    assert results[None]["steps"] == nested["steps"] or [s["iterations"] for s in results[None]["steps"]] == [
+        s["iterations"] for s in nested["steps"]]
     degrees = [s["degree"] for s in nested["steps"]]
     assert degrees[-1] is None and set(degrees[:-1]) == {1} and nested["steps"][-1]["load"] == 1.0
     assert [s["iterations"] for s in nested["steps"]] == [s.iterations for s in spheroids[True][0]]
