@@ -72,7 +72,6 @@ MEASURES_KEYS = ("lambda_c", "error_estimate")
 MAX_ELEMENTS = 1_000_000
 
 
-
 def _unknown(where, keys, allowed):
     bad = sorted(set(keys) - set(allowed), key=str)
     if bad:
