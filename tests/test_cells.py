@@ -200,7 +200,7 @@ def test_newton_is_quadratic_in_spherical_symmetry():
     Measured orders 1.97, 1.89, 1.94, 1.84 in 10, 8, 7, 6 iterations;
     asserted > 1.7 and at most 12."""
     p = CellProblem(shell(20.0, 0.1, 0.2), FibrousWang(**FINITE), Contraction.isotropic(0.3))
-    steps = [s for s in p.solve() if s.converged]
+    steps = [s for s in p.solve(nested=False) if s.converged]  # the load stepping's own steps
     orders = []
     for s in steps:
         r = np.array(s.residual_norms)

@@ -1,7 +1,8 @@
 """The cost of Newton's method on a cell, as a bound: a coarse version of the
 spheroid of ``benchmarks/bench_newton.py`` (the case whose first step is the
 most expensive), with the default full Newton steps, secant predictor and
-step control on the largest stretch."""
+step control on the largest stretch, by P2 load stepping and by the default
+nested iteration."""
 
 from fibrousx.geometry import AxisymmetricCell
 from fibrousx.loading import Contraction
@@ -22,7 +23,7 @@ def test_newton_iterations_to_the_full_load_stay_bounded():
     starts further from the solution, fails here."""
     geometry = AxisymmetricCell.spheroid(alpha=2 / 3, L=20.0, order=2, h_cell=0.2, growth=0.2)
     p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0))
-    steps = p.solve()
+    steps = p.solve(nested=False)
     its = [s.iterations for s in steps]
     print(f"Newton iterations {sum(its)} {its}")
     assert all(s.converged for s in steps)
@@ -30,3 +31,19 @@ def test_newton_iterations_to_the_full_load_stay_bounded():
     # steps from the secant predictor: measured ≤ 12; the first, from the
     # linearised state below the fibres' switch-on: 3
     assert max(its[1:]) <= 13 and its[0] <= 4
+
+
+def test_the_default_nested_iteration_takes_few_p2_iterations():
+    """The default for this law, nested iteration: the P1 load stepping on
+    the same mesh as above (measured 25: 3, 11, 11; asserted ≤ 28, its
+    steps as the P2 stepping's bounds), then one P2 Newton solve at the
+    full load (measured 8, asserted ≤ 9)."""
+    geometry = AxisymmetricCell.spheroid(alpha=2 / 3, L=20.0, order=2, h_cell=0.2, growth=0.2)
+    p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0))
+    steps = p.solve()
+    p1 = [s.iterations for s in steps if s.degree == 1]
+    p2 = [s.iterations for s in steps if s.degree is None]
+    print(f"P1 Newton iterations {sum(p1)} {p1}; P2 {p2}")
+    assert all(s.converged for s in steps) and len(p2) == 1
+    assert sum(p1) <= 28 and max(p1[1:]) <= 13 and p1[0] <= 4
+    assert p2[0] <= 9

@@ -30,7 +30,7 @@ def test_snes_stops_at_the_checks_own_residual_ratio():
     solver._free_to_reaction = lambda r: seen.append(ratio(r)) or seen[-1]
     solver._check = lambda result, its: (check(result, its), refused.append(result.reason.startswith("REFUSED")))
     steps = []
-    p.solve(report=lambda s: steps.append((s, seen[-2], seen[-1])))  # SNES's last, then the check's
+    p.solve(report=lambda s: steps.append((s, seen[-2], seen[-1])), nested=False)  # SNES's last, then the check's
     solver.destroy()
     assert steps and not any(refused)
     for step, in_snes, in_check in steps:

@@ -21,7 +21,7 @@ def test_a_diverged_linear_solve_is_a_failed_step_with_its_reason():
     problem = octant({"ksp_max_it": 1, "snes_ksp_ew": "false"})
     steps = []
     with pytest.raises(ConvergenceError, match="DIVERGED_MAX_IT after 1 iterations in Newton iteration 1"):
-        problem.solve(initial_increment=0.5, min_increment=0.25, report=steps.append)
+        problem.solve(initial_increment=0.5, min_increment=0.25, report=steps.append, nested=False)
     problem.solver.destroy()
     assert [(s.increment, s.converged, s.reason) for s in steps] == [
         (0.5, False, "DIVERGED_LINEAR_SOLVE"), (0.25, False, "DIVERGED_LINEAR_SOLVE")]

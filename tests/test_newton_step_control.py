@@ -84,7 +84,7 @@ def spheroids():
     for name, stepping in (("controlled", {}),
                            ("iterations", {"max_stretch_change": None, "growth": 1.5, "max_increment": 0.5})):
         p = CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0))
-        steps = p.solve(**stepping)
+        steps = p.solve(nested=False, **stepping)
         out[name] = (steps, p.u.x.array.copy(), p.solver.check(1))
         p.solver.destroy()
     return out
