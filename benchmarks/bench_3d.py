@@ -101,15 +101,29 @@ def make_mesh(geo, comm):
 
 
 def compare_fields(u, prefix, comm):
-    """Save ``u`` (this rank's values) under ``prefix``, or compare with it."""
-    path = Path(f"{prefix}-{comm.rank}of{comm.size}.npy")
-    exists = comm.allreduce(path.exists(), op=MPI.LAND)
-    if not exists:
-        np.save(path, u)
-        return None
-    ref = np.load(path)
-    diff = comm.allreduce(np.abs(u - ref).max(initial=0.0), op=MPI.MAX)
-    return diff / comm.allreduce(np.abs(ref).max(initial=0.0), op=MPI.MAX)
+    """Save the displacement ``u`` under ``prefix`` (``PREFIX.npz``: every
+    node's coordinates and value, gathered on rank 0 and sorted by
+    coordinates, so that runs on other partitions or rank counts compare),
+    or compare with it: max |u − u_ref| / max |u_ref| (None if saved)."""
+    V = u.function_space
+    owned = V.dofmap.index_map.size_local
+    bs = V.dofmap.index_map_bs
+    x = comm.gather(V.tabulate_dof_coordinates()[:owned])
+    values = comm.gather(u.x.array[:owned * bs].reshape(-1, bs))
+    path = Path(f"{prefix}.npz")
+    diff = None
+    if comm.rank == 0:
+        x, values = np.concatenate(x), np.concatenate(values)
+        order = np.lexsort(np.round(x, 9).T[::-1])
+        x, values = x[order], values[order]
+        if not path.exists():
+            np.savez(path, x=x, u=values)
+        else:
+            ref = np.load(path)
+            if ref["x"].shape != x.shape or np.abs(ref["x"] - x).max() > 1e-9:
+                raise SystemExit(f"{path}: another mesh (its nodes differ)")
+            diff = np.abs(values - ref["u"]).max() / np.abs(ref["u"]).max()
+    return comm.bcast(diff)
 
 
 def event_seconds(comm):
@@ -128,7 +142,7 @@ def main():
     p.add_argument("--contraction", type=float, default=0.55, help="volume contraction (default 0.55)")
     p.add_argument("--log-view", action="store_true", help="print PETSc's -log_view table")
     p.add_argument("--mesh-only", action="store_true", help="make and read the mesh, count the DOFs, no solve")
-    p.add_argument("--fields", default=None, help="prefix of .npy files of the final displacement")
+    p.add_argument("--fields", default=None, help="PREFIX.npz of the final displacement: saved, or compared with")
     p.add_argument("--nested", action=argparse.BooleanOptionalAction, default=None,
                    help="nested iteration (P1 load stepping on the same mesh, then P2 Newton at the full "
                    "load), or not; default: CellProblem.nests (nested for FibrousWang)")
@@ -190,9 +204,9 @@ def main():
         print(f"  peak memory per rank {', '.join(f'{m:.0f}' for m in rss)} MiB, sum {sum(rss):.0f} MiB, "
               f"{sum(rss) * 2**20 / dofs:.0f} bytes per DOF")
     if args.fields:
-        diff = compare_fields(problem.u.x.array, args.fields, comm)
+        diff = compare_fields(problem.u, args.fields, comm)
         if comm.rank == 0 and diff is not None:
-            print(f"  max |u - u_ref| / max |u_ref| = {diff:.2e} ({args.fields})")
+            print(f"  max |u - u_ref| / max |u_ref| = {diff:.2e} ({args.fields}.npz)")
     if args.log_view:
         PETSc.Log.view()
     problem.solver.destroy()
