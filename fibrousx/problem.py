@@ -23,6 +23,7 @@ units; :attr:`CellProblem.units` converts results back.
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, replace
 
@@ -40,6 +41,8 @@ from fibrousx.kinematics import Kinematics, deformation_gradient
 from fibrousx.solver import ConvergenceError, NewtonSolver, Step, continuation
 from fibrousx.stress import InUnits, reference_modulus, with_constants
 from fibrousx.surface_loads import surface_cells
+
+log = logging.getLogger(__name__)
 
 #: The growth of the increment after each converged step, and the largest
 #: increment, under the step control on the largest stretch (measured on the
@@ -262,8 +265,9 @@ class CellProblem:
             coarse.solve(coarse_report, nested=False, **stepping)
             self.u.interpolate(coarse.u)
             self.u.x.scatter_forward()
-        except ConvergenceError:  # the stepping below, at this degree, from the start
+        except ConvergenceError as exc:  # the stepping below, at this degree, from the start
             self.u.x.array[:] = start
+            self._falling_back(f"the P1 load stepping failed ({exc})")
         finally:
             coarse.solver.destroy()
         if steps and steps[-1].converged:
@@ -276,8 +280,16 @@ class CellProblem:
             if res.converged:
                 return steps
             self.u.x.array[:] = start
+            self._falling_back(f"the P{self.degree} Newton solve at the full load from the P1 displacement failed "
+                               f"({res.message or res.reason} after {res.iterations} iterations)")
         self.set_load(0.0)
         return steps + self.solve(report, nested=False, **stepping)
+
+    def _falling_back(self, why):
+        """Say (once, on rank 0) that the nested solve falls back to load
+        stepping at this degree from the start, and ``why``."""
+        if self.mesh.mesh.comm.rank == 0:
+            log.warning("nested iteration: %s; load stepping at degree %d from load 0 instead", why, self.degree)
 
     def dofs(self) -> int:
         return self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs

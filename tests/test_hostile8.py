@@ -1,0 +1,72 @@
+"""A demanding user's probes of nested iteration (session 8): what a
+nested solve that falls back says, and what it leaves behind."""
+
+import logging
+
+import pytest
+from mpi4py import MPI
+
+from fibrousx.geometry import AxisymmetricCell
+from fibrousx.loading import Contraction
+from fibrousx.materials import FibrousWang
+from fibrousx.problem import CellProblem
+from fibrousx.solver import ConvergenceError, SolveResult
+
+MATERIAL = FibrousWang(E_b=1.0, nu=0.3, chi=50.0, lambda_c=1.04, m=30.0)
+
+
+def small_problem(**kwargs):
+    """The α = 2/3 spheroid at h = R/5, 55 % volume contraction (1454 P2 DOFs)."""
+    geometry = AxisymmetricCell.spheroid(alpha=2 / 3, L=10.0, order=2, h_cell=0.2, growth=0.3)
+    return CellProblem(geometry, MATERIAL, Contraction.from_volume(0.55, 1.0), **kwargs)
+
+
+def fallback_warnings(caplog):
+    return [r.getMessage() for r in caplog.records
+            if r.levelno == logging.WARNING and r.getMessage().startswith("nested iteration:")]
+
+
+@pytest.mark.mpi
+def test_a_failed_p2_solve_says_that_load_stepping_restarts_at_p2(caplog):
+    """The P2 solve at the full load made to fail once: the fallback to P2
+    load stepping from load 0 is one warning on rank 0 naming the failed
+    solve's reason and iterations (before: only the step's line "diverged
+    …, cutting back", then load steps from 0 without a word)."""
+    p = small_problem()
+    solve, calls = p.solver.solve, []
+
+    def failing_once():
+        calls.append(1)
+        return SolveResult(False, 7, "DIVERGED_MAX_IT") if len(calls) == 1 else solve()
+
+    p.solver.solve = failing_once
+    with caplog.at_level(logging.WARNING, logger="fibrousx"):
+        steps = p.solve()
+    p.solver.destroy()
+    said = fallback_warnings(caplog)
+    print(said)
+    assert steps[-1].converged and [s.converged for s in steps if s.degree is None][0] is False
+    if MPI.COMM_WORLD.rank == 0:
+        assert len(said) == 1
+        assert "P2 Newton solve at the full load from the P1 displacement failed (DIVERGED_MAX_IT after 7" in said[0]
+        assert said[0].endswith("load stepping at degree 2 from load 0 instead")
+    else:
+        assert said == []
+
+
+@pytest.mark.mpi
+def test_a_failed_p1_stepping_says_so_before_p2_stepping(caplog):
+    """``snes_type = ksponly`` on the fibrous law with ``nested = True``: the
+    P1 load stepping fails (one linear solve per step does not pass the
+    check), which is said on rank 0 with its reason before the P2 stepping
+    runs (and fails alike: the run's error is the P2 one)."""
+    p = small_problem(petsc_options={"snes_type": "ksponly"})
+    with caplog.at_level(logging.WARNING, logger="fibrousx"), pytest.raises(ConvergenceError):
+        p.solve(nested=True)
+    p.solver.destroy()
+    said = fallback_warnings(caplog)
+    if MPI.COMM_WORLD.rank == 0:
+        assert len(said) == 1 and said[0].startswith("nested iteration: the P1 load stepping failed (load stepping "
+                                                     "stopped at load factor 0")
+    else:
+        assert said == []
