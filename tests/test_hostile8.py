@@ -70,3 +70,27 @@ def test_a_failed_p1_stepping_says_so_before_p2_stepping(caplog):
                                                      "stopped at load factor 0")
     else:
         assert said == []
+
+
+@pytest.mark.mpi
+def test_a_profile_whose_displacement_at_the_cell_is_zero_has_no_u_over_u0():
+    """β = 1 (the whole contraction along the long axis): u_r at the
+    equator is zero to round-off, so the r profile's u/u0 is None, not
+    round-off over round-off (measured u0 = −6.1e-17 against max |u| =
+    4.8e-2, tolerance 1e-8 of it; before: a list reaching |u/u0| = 1.3e16 on
+    the α = 2/3 spheroid at h = R/10); the z profile's u/u0 starts at 1."""
+    from fibrousx.case import Case
+    from fibrousx.run import measure
+
+    case = Case.from_dict({"geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 2 / 3, "L": 10.0,
+                                        "h_cell": 0.2, "growth": 0.3},
+                           "material": {"type": "NeoHookean", "E_b": 1.0, "nu": 0.3},
+                           "loading": {"volume_contraction": 0.3, "beta": 1.0}})
+    p = CellProblem(case.geometry, case.material, case.contraction, degree=case.degree, boundaries=case.boundaries)
+    p.solve()
+    m = measure(case, p)
+    p.solver.destroy()
+    u_r = m["profile_r"]["u"]
+    print(f"u_r at the cell {u_r[0]:.2e}, largest {max(abs(u) for u in u_r):.2e}")
+    assert m["profile_r"]["u_over_u0"] is None
+    assert m["profile_z"]["u_over_u0"][0] == 1.0
