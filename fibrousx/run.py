@@ -456,6 +456,12 @@ def _unused_petsc_options(solver, case, results, comm):
                         ", ".join(f"-{petsc_options.PREFIX}{name}" for name in unused))
 
 
+def _reaches_full_load_at_p1(step) -> bool:
+    """Whether ``step`` (a results.json step) is a nested solve's last P1
+    step, after which the one Newton solve at the case's degree runs."""
+    return step["degree"] == 1 and step["converged"] and step["load"] >= 1.0
+
+
 def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=None) -> dict:
     """Solve ``case`` and write its results into ``out``; returns the results.
     ``on_converged(problem, results)`` may post-process the converged state.
@@ -504,12 +510,17 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
                     results["mesh"]["cells"], comm.size)
 
             def report(step):
+                after_p1 = bool(results["steps"]) and _reaches_full_load_at_p1(results["steps"][-1])
                 results["steps"].append(step.__dict__)
-                state = "converged" if step.converged else f"diverged (SNES reason {step.reason}), cutting back"
+                state = "converged" if step.converged else f"diverged (SNES reason {step.reason})"
+                then = "" if step.converged or after_p1 else "; cutting back"  # else: the fallback's warning
                 bar = "#" * int(20 * step.load) if step.converged else ""
-                log.log(progress, "[%s] [%-20s] %sload %6.3f (increment %.3g): %s in %d Newton iterations, %.2f s",
+                log.log(progress, "[%s] [%-20s] %sload %6.3f (increment %.3g): %s in %d Newton iterations, %.2f s%s",
                         case.name, bar, "P1 " if step.degree == 1 else "", step.load, step.increment, state,
-                        step.iterations, step.seconds)
+                        step.iterations, step.seconds, then)
+                if _reaches_full_load_at_p1(step.__dict__):  # nested: the one long solve, silent until it ends
+                    log.log(progress, "[%s] P%d Newton solve at the full load from the P1 displacement (%d dofs)",
+                            case.name, case.degree, results["dofs"])
 
             problem.solve(report=report, nested=case.nested, **case.stepping)
             results["measures"] = measure(case, problem)

@@ -94,3 +94,36 @@ def test_a_profile_whose_displacement_at_the_cell_is_zero_has_no_u_over_u0():
     print(f"u_r at the cell {u_r[0]:.2e}, largest {max(abs(u) for u in u_r):.2e}")
     assert m["profile_r"]["u_over_u0"] is None
     assert m["profile_z"]["u_over_u0"][0] == 1.0
+
+
+def test_a_nested_run_says_when_the_p2_solve_starts_and_what_follows_its_failure(tmp_path, caplog):
+    """`fibrousx run` of a nested case: after the last P1 step, one line
+    announces the P2 solve at the full load with its DOFs (on a large mesh
+    the longest silent stretch of the run); that solve failing
+    (``snes_max_it = 7``: it needs 8 iterations here) is not "cutting back"
+    but the fallback's warning; a cut-back step says so after its
+    iterations (before: "diverged (…), cutting back in 7 Newton
+    iterations")."""
+    from fibrousx.case import Case
+    from fibrousx.run import run
+
+    case = Case.from_dict({"geometry": {"type": "AxisymmetricCell", "R": 1.0, "alpha": 2 / 3, "L": 10.0,
+                                        "h_cell": 0.1, "growth": 0.3},
+                           "material": {"type": "FibrousWang", "E_b": 1.0, "nu": 0.3, "chi": 50.0,
+                                        "lambda_c": 1.04, "m": 30.0},
+                           "loading": {"volume_contraction": 0.55, "beta": 1.0},
+                           "solver": {"petsc": {"snes_max_it": 7}}})
+    with caplog.at_level(logging.INFO, logger="fibrousx"):
+        results = run(case, tmp_path / "out", fields=False)
+    lines = [r.getMessage() for r in caplog.records]
+    announced = [i for i, line in enumerate(lines) if line.startswith(f"[{case.name}] P2 Newton solve at the full")]
+    nested = next(i for i, s in enumerate(results["steps"]) if s["degree"] is None)
+    print("\n".join(lines[announced[0] - 1:announced[0] + 3]))
+    assert results["status"] == "converged" and not results["steps"][nested]["converged"]
+    assert len(announced) == 1 and lines[announced[0]].endswith(f"({results['dofs']} dofs)")
+    assert "P1 load  1.000" in lines[announced[0] - 1] and "converged" in lines[announced[0] - 1]
+    failed_p2, fallback = lines[announced[0] + 1], lines[announced[0] + 2]
+    assert "load  1.000 (increment 1): diverged (SNES reason DIVERGED_MAX_IT) in 7 Newton" in failed_p2
+    assert "cutting back" not in failed_p2 and fallback.startswith("nested iteration: the P2 Newton solve")
+    cut = [line for line in lines if "diverged" in line and line is not failed_p2]
+    assert cut and all(line.endswith("; cutting back") for line in cut)
