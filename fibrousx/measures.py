@@ -207,14 +207,33 @@ def long_axis_reach(problem, lambda_c, samples=2000):
     return float(X[below[0]] / geo.R)
 
 
+#: A profile's u0 = u(X[0]) at most this fraction of its largest |u| is
+#: zero (no displacement at the cell edge along the line), not a value to
+#: normalise by: the convergence check's update tolerance (a converged u is
+#: known to 1e-8 of its largest value).  Measured on β = 1 equators, where
+#: u0 is zero by symmetry: |u0| / max |u| = 7.7e-17 (axisymmetric, P2),
+#: 2.0e-13 (octant, nested) and 7.4e-11 (octant, 11 k DOFs, P2 load
+#: stepping; the former bound 1e-12 took that for a displacement and gave
+#: X_c "> 5R" where the nested solve of the same case gave None).
+U0_ZERO = 1e-8
+
+
+def zero_at_cell(u) -> bool:
+    """Whether the profile ``u``'s value at the cell, u[0], is zero to
+    within :data:`U0_ZERO` of its largest |u|."""
+    u = np.asarray(u)
+    return bool(abs(u[0]) <= U0_ZERO * np.abs(u).max(initial=0.0))
+
+
 def sensing_distance(X, u, level=0.1):
     """X_c where the profile u(X)/u(X[0]) first falls to ``level`` (NOTES 11).
     A profile that stays above ``level`` out to the last point was measured
     to reach beyond it: the censored value ``{"bound": ">", "value": X[-1]}``
-    (:func:`fibrousx.results.censored`).  None where u(X[0]) = 0 (no
-    displacement at the cell edge along this line: X_c is undefined)."""
+    (:func:`fibrousx.results.censored`).  None where u(X[0]) = 0
+    (:func:`zero_at_cell`: no displacement at the cell edge along this
+    line, X_c is undefined)."""
     u = np.asarray(u)
-    if abs(u[0]) <= 1e-12 * np.abs(u).max(initial=0.0) or u[0] == 0:
+    if zero_at_cell(u):
         return None
     ratio = u / u[0]
     below = np.flatnonzero(ratio <= level)

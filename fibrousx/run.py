@@ -243,19 +243,6 @@ def record(out: Path, results: dict):
     install(work, out, results["status"] == "converged")
 
 
-#: |u0| at most this fraction of a profile's largest |u| is zero, not a
-#: displacement to normalise by: the convergence check's update tolerance
-#: (measured: |u0| / max |u| = 7.7e-17 and 2.0e-13 on the β = 1 equators of
-#: an axisymmetric and an octant P2 case, whose u/u0 reached 1.3e16 and 5.1e12).
-U0_ZERO = 1e-8
-
-
-def _over_u0(u):
-    """u/u0 along a profile (u0 = u[0], at the cell), or None where u0 is
-    zero to within :data:`U0_ZERO` (the equator of a contraction with β = 1)."""
-    return u / u[0] if abs(u[0]) > U0_ZERO * np.max(np.abs(u), initial=0.0) else None
-
-
 def measure(case, problem) -> dict:
     """All measures of a converged state (NOTES 10–12), normalised by R:
     profiles u/u0 along the geometry's profile lines and their sensing
@@ -269,7 +256,8 @@ def measure(case, problem) -> dict:
     out = {}
     for i, name in enumerate(geo.profile_lines()):
         X, u = measures.line_profile(problem, name)
-        out[f"profile_{name}"] = {"X_over_R": X / geo.R, "u": u * units.length, "u_over_u0": _over_u0(u)}
+        out[f"profile_{name}"] = {"X_over_R": X / geo.R, "u": u * units.length,
+                                  "u_over_u0": None if measures.zero_at_cell(u) else u / u[0]}
         out[f"X_c_over_R_{name}"] = measures.sensing_distance(X / geo.R, u)
         if i == 0:
             out["X_c_over_R"] = out[f"X_c_over_R_{name}"]

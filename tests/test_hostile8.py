@@ -3,6 +3,7 @@ nested solve that falls back says, and what it leaves behind."""
 
 import logging
 
+import numpy as np
 import pytest
 from mpi4py import MPI
 
@@ -127,3 +128,20 @@ def test_a_nested_run_says_when_the_p2_solve_starts_and_what_follows_its_failure
     assert "cutting back" not in failed_p2 and fallback.startswith("nested iteration: the P2 Newton solve")
     cut = [line for line in lines if "diverged" in line and line is not failed_p2]
     assert cut and all(line.endswith("; cutting back") for line in cut)
+
+
+def test_a_sensing_distance_from_a_round_off_u0_is_undefined():
+    """u0 at 7.4e-11 of the profile's largest |u| (measured on the β = 1
+    equator of an 11 k-DOF octant by P2 load stepping; by nested iteration
+    the same case gave 2.0e-13): zero to the convergence check's 1e-8, so
+    X_c along that line is None whichever solve ran (before, with a bound
+    of 1e-12: "> 5R" after load stepping, None after nested iteration);
+    u0 at 1e-6 of it is a displacement (X_c where u/u0 = 0.1)."""
+    from fibrousx.measures import sensing_distance
+
+    X = np.linspace(1.0, 5.0, 41)
+    u = 0.05 * np.exp(-(X - 1.0))  # a profile rising from ~0 at the cell: u/u0 stays above 0.1
+    u[0] = 7.4e-11 * 0.05
+    assert sensing_distance(X, u) is None
+    u[0] = 1e-6 * 0.05
+    assert sensing_distance(X, u) == {"bound": ">", "value": 5.0}
