@@ -269,6 +269,7 @@ class Case:
             "contraction": self.contraction.parameters(),
             "boundaries": self.boundaries,
             "degree": self.degree,
+            **({"nested": self.nested} if self.nested is not None else {}),  # given: older hashes kept
             "stepping": self.stepping,
             "petsc_options": self.petsc_options,
             "lambda_c": self.lambda_c,

@@ -469,7 +469,10 @@ def run(case, out, comm=MPI.COMM_WORLD, fields=True, quiet=False, on_converged=N
             _unused_petsc_options(problem.solver, case, results, comm)
             problem.solver.destroy()
         results["seconds"] = time.perf_counter() - tic
-        results["newton_iterations"] = sum(s["iterations"] for s in results["steps"])
+        results["newton_iterations"] = sum(s["iterations"] for s in results["steps"])  # P1 ones included
+        results["newton_iterations_by_degree"] = {
+            str(d): sum(s["iterations"] for s in results["steps"] if (s["degree"] or case.degree) == d)
+            for d in sorted({s["degree"] or case.degree for s in results["steps"]})}
 
         def store():
             with writing(work, out, comm):

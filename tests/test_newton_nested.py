@@ -156,6 +156,11 @@ def test_a_nested_case_records_its_p1_and_p2_steps(tmp_path, spheroids):
     degrees = [s["degree"] for s in nested["steps"]]
     assert degrees[-1] is None and set(degrees[:-1]) == {1} and nested["steps"][-1]["load"] == 1.0
     assert [s["iterations"] for s in nested["steps"]] == [s.iterations for s in spheroids[True][0]]
+    p1 = sum(s.iterations for s in spheroids[True][0] if s.degree == 1)
+    assert nested["newton_iterations_by_degree"] == {"1": p1, "2": nested["newton_iterations"] - p1}
+    assert results[False]["newton_iterations_by_degree"] == {"2": results[False]["newton_iterations"]}
+    # a sweep reuses a result only for the same case: nested, when given, is part of it
+    assert len({results[n]["case_hash"] for n in results}) == 3 and "nested" not in results[None]["case"]
     reach, reach0 = nested["measures"]["X_t_over_R"], results[False]["measures"]["X_t_over_R"]
     print(f"X_t/R nested {reach}, load stepping {reach0}")
     assert reach == pytest.approx(reach0, abs=1e-6)
