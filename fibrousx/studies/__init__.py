@@ -131,7 +131,9 @@ def prune_store(store: Path) -> list[Path]:
     """Remove the members in ``store`` made by other code than today's (a
     digest other than :func:`fibrousx.results.source_digest`: never read
     back, :func:`member_key`); returns them.  Rank 0 only (the others
-    return [])."""
+    return []).  Two reproductions by different code into one output
+    folder at the same time would remove each other's members: give each
+    its own folder."""
     from mpi4py import MPI
 
     if MPI.COMM_WORLD.rank != 0 or not store.is_dir():
