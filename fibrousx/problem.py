@@ -235,10 +235,11 @@ class CellProblem:
         degree (the last step returned; the P1 steps before it have
         ``degree`` 1).  Should that solve fail, the load stepping runs at
         this degree from the start, its steps after the failed one.
-        (benchmarks/bench_newton.py --nested: 5 and 7 P2 Newton iterations
-        on the sphere and spheroid after 17 and 26 P1 ones on a quarter of
-        the DOFs, against 17 and 27 P2 ones; CPU time 0.49 and 0.78 s
-        against 0.80 and 1.58 s; the fields within 5.6e-12 and 2.1e-10.)
+        (benchmarks/bench_newton.py against --no-nested: 5 and 7 P2 Newton
+        iterations on the sphere and spheroid after 17 and 26 P1 ones on a
+        quarter of the DOFs, against 17 and 27 P2 ones; CPU time 0.42 and
+        0.70 s against 0.74 and 1.38 s; the fields within 5.6e-12 and
+        2.1e-10; the 318 k-DOF octant on 2 ranks 95 s against 191 s.)
         At degree 1 there is nothing to nest: ``nested = True`` is refused."""
         if nested and self.degree == 1:
             raise ValueError("nested iteration needs degree 2 (P1 load stepping, then P2 Newton)")
