@@ -111,7 +111,7 @@ def compare_fields(u, prefix, comm):
     x = comm.gather(V.tabulate_dof_coordinates()[:owned])
     values = comm.gather(u.x.array[:owned * bs].reshape(-1, bs))
     path = Path(f"{prefix}.npz")
-    diff = None
+    diff = refused = None
     if comm.rank == 0:
         x, values = np.concatenate(x), np.concatenate(values)
         order = np.lexsort(np.round(x, 9).T[::-1])
@@ -121,9 +121,13 @@ def compare_fields(u, prefix, comm):
         else:
             ref = np.load(path)
             if ref["x"].shape != x.shape or np.abs(ref["x"] - x).max() > 1e-9:
-                raise SystemExit(f"{path}: another mesh (its nodes differ)")
-            diff = np.abs(values - ref["u"]).max() / np.abs(ref["u"]).max()
-    return comm.bcast(diff)
+                refused = f"{path}: another mesh (its nodes differ)"
+            else:
+                diff = np.abs(values - ref["u"]).max() / np.abs(ref["u"]).max()
+    diff, refused = comm.bcast((diff, refused))
+    if refused:  # on every rank (rank 0 alone would leave the others in the broadcast)
+        raise SystemExit(refused)
+    return diff
 
 
 def event_seconds(comm):

@@ -151,8 +151,7 @@ def test_a_nested_case_records_its_p1_and_p2_steps(tmp_path, spheroids):
     nested = results[True]
     assert nested["status"] == "converged" and nested["solver"]["nested"] is True
     assert results[False]["solver"]["nested"] is False and results[None]["solver"]["nested"] is True
-    assert results[None]["steps"] == nested["steps"] or [s["iterations"] for s in results[None]["steps"]] == [
-        s["iterations"] for s in nested["steps"]]
+    assert [s["iterations"] for s in results[None]["steps"]] == [s["iterations"] for s in nested["steps"]]
     degrees = [s["degree"] for s in nested["steps"]]
     assert degrees[-1] is None and set(degrees[:-1]) == {1} and nested["steps"][-1]["load"] == 1.0
     assert [s["iterations"] for s in nested["steps"]] == [s.iterations for s in spheroids[True][0]]
