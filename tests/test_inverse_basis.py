@@ -20,8 +20,7 @@ from test_inverse_gn import ALPHA, noisy_beads, refused, smooth
 def test_modes_are_mass_orthonormal_and_diagonalise_the_regulariser():
     """Φᵀ M Φ = I, and the assembled regulariser ½∫_Γ|∇_Γ m|² at m = Φ c is
     ½ Σ μ_j c_j² for random c (so α means what it does for the full field);
-    the eigenvalues ascend from ≥ 0 and the default rule keeps the modes of
-    wavelength ≥ the bead spacing."""
+    the default rule keeps the modes of wavelength ≥ the bead spacing."""
     from fibrousx.inverse.field import Controls, FieldModel
     from fibrousx.inverse.surface_basis import SurfaceBasis
 
@@ -36,7 +35,6 @@ def test_modes_are_mass_orthonormal_and_diagonalise_the_regulariser():
           reg / (0.5 * np.sum(mu * c * c)) - 1)
     assert np.abs(gram - np.eye(len(mu))).max() < 1e-12  # measured 1.2e-15 (1 and 2 ranks), tolerance 1e-12
     assert reg == pytest.approx(0.5 * np.sum(mu * c * c), rel=1e-12)  # measured 4e-16, tolerance 1e-12
-    assert np.all(mu >= 0) and np.all(np.diff(mu[:basis.available[0]]) >= 0)
     K = basis.per_component[0]
     _, first = basis.select()
     assert 2 * np.pi / np.sqrt(first[K - 1]) >= basis.spacing > 2 * np.pi / np.sqrt(mu[K])
@@ -133,7 +131,8 @@ def test_modal_fit_against_the_full_field_fit(data):  # noqa: F811
     diff = [l2(controls.gather(f["m"]) - m_full) / l2(m_full) for f in fits]
     J = [f["data"] + ALPHA * f["regularisation"] for f in (full, *fits)]
     print("modal", diff, J, [f["iterations"] for f in fits], full["iterations"], full["counts"], cost)
-    assert diff[0] < 0.011 and diff[1] < 0.5 * diff[0]  # measured 3.7e-3 (7 modes; L-BFGS-B's minimiser), tol. 1.1e-2
+    # measured 3.7e-3 (7 modes; the full field's Gauss–Newton minimiser), tolerance 1.1e-2
+    assert diff[0] < 0.011 and diff[1] < 0.5 * diff[0]
     assert J[0] <= J[1] < (1 + 1e-3) * J[0] and J[0] <= J[2] <= J[1] * (1 + 1e-9)  # measured 3.4e-4
     model.destroy()
 

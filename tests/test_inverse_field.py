@@ -154,7 +154,7 @@ def test_l_curve_without_uncertainties(data, tmp_path):
 @pytest.mark.parametrize("method, interrupt, fewest, m_tolerance, chi2_tolerance", [
     ("lbfgs", 12, 10, 3e-5, 5e-6),
     ("gauss-newton", 4, 5, 5e-5, 2.2e-6),
-    ("laplace-beltrami", 15, 6, 1e-14, 1e-14),
+    ("laplace-beltrami", 15, 5, 1e-14, 1e-14),  # the start is no iterate of the history (as for the others)
 ])
 def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method, interrupt, fewest, m_tolerance,
                                              chi2_tolerance):
@@ -192,7 +192,7 @@ def test_resume_continues_to_the_same_answer(data, tmp_path, monkeypatch, method
     print("resume", method, np.abs(a - b).max() / np.abs(a).max(), abs(whole["chi2"] - resumed["chi2"]) / whole["chi2"],
           len(whole["misfit_history"]), len(resumed["misfit_history"]))
     iterations = [h["iteration"] for h in resumed["misfit_history"]]
-    assert iterations[0] == (0 if modal else 1) and len(iterations) >= fewest
+    assert iterations[0] == 1 and len(iterations) >= fewest
     assert iterations == sorted(set(iterations)), iterations  # the basis's resumed start was recorded twice
     assert np.abs(a - b).max() < m_tolerance * np.abs(a).max()
     assert abs(whole["chi2"] - resumed["chi2"]) < chi2_tolerance * whole["chi2"]

@@ -251,8 +251,6 @@ def _continue(model, scaled, used, alpha, max_iterations, fit, resume, key, wher
         model.alpha = a
 
         def on_iteration(k, m, d, J, data, reg, a=a, done=done):
-            if history and (history[-1]["alpha"], history[-1]["iteration"]) == (a, done + k):
-                return  # the basis's record of its start, which resumes at the checkpoint's last iterate
             history.append({"alpha": a, "iteration": done + k, "J": float(J), "chi2": 2 * data,
                             "regularisation": 2 * reg})
             save({"alpha": a, "iteration": done + k}, controls.gather(m), d)

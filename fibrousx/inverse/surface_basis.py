@@ -162,11 +162,11 @@ def default_modes(mu, spacing) -> int:
 
 
 def _on_controls(model, controls, form):
-    """The matrix of the bilinear ``form`` on the control DOFs (global
-    Controls order) as a scipy CSR matrix on rank 0 (None elsewhere)."""
+    """The matrix of the compiled bilinear ``form`` on the control DOFs
+    (global Controls order) as a scipy CSR matrix on rank 0 (None elsewhere)."""
     import scipy.sparse
 
-    sub = model.on_controls(compat.form(form))
+    sub = model.on_controls(form)
     indptr, indices, data = sub.getValuesCSR()
     sub.destroy()
     parts = controls.comm.gather((indptr, indices, data), root=0)
@@ -185,8 +185,8 @@ class SurfaceBasis:
         self.model, self.controls, self.requested = model, controls, modes
         comm = controls.comm
         self.spacing = bead_spacing(model.x / model.R) if modes is None else None
-        A = _on_controls(model, controls, model.stiffness_form)
-        M = _on_controls(model, controls, model._mass_form)
+        A = _on_controls(model, controls, compat.form(model.stiffness_form))
+        M = _on_controls(model, controls, model._mass)
         component = controls.coordinates()[:, 3].astype(int)
         from fibrousx.run import agree
 
@@ -363,8 +363,8 @@ class ModalMisfit:
         data, reg = self.terms(x)
         value = data + self.model.alpha * reg
         self.history.append(value)
-        k = len(self.history) - 1  # the first Jacobian is at the start: iteration 0
-        if self.on_iteration:
+        k = len(self.history) - 1  # the first Jacobian is at the start: iteration 0, the caller's own
+        if self.on_iteration and k > 0:
             self.on_iteration(k, *self.split(x), value, data, reg)
         if self.log:
             self.log(f"α = {self.model.alpha:.4g}, iteration {k}: J = {value:.6g} "
