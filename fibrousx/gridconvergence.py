@@ -125,15 +125,15 @@ def thinnest(geometry) -> float:
 def scaled_case(case: dict, factor: float) -> dict:
     """A case dict's member of its mesh family of size field factor × h(d)
     (its geometry's h_cell, growth and h_max, the geometry's default h_max
-    where the dict leaves it out, all times ``factor``); a ValueError if the
+    where the dict leaves it out, all times ``factor``); a CaseError if the
     member's h_max exceeds the domain's :func:`thinnest` extent (module
     docstring)."""
-    from fibrousx.case import Case
+    from fibrousx.case import Case, CaseError
 
     geometry = scaled(Case.from_dict(case).geometry, factor)
     if geometry.h_max > thinnest(geometry):
         extent = min(geometry.EXTENT, key=lambda k: getattr(geometry, k))
-        raise ValueError(f"{case.get('name', 'case')}: its mesh family's member of size × {factor:.3g} has "
+        raise CaseError(f"{case.get('name', 'case')}: its mesh family's member of size × {factor:.3g} has "
                          f"h_max = {geometry.h_max:.3g} > {extent} = {thinnest(geometry):.3g}, coarser than the "
                          f"domain is thick; give the study's mesh h_max <= {thinnest(geometry) / factor:.3g}")
     return {**case, "geometry": {**case["geometry"], "h_cell": geometry.h_cell, "growth": geometry.growth,

@@ -21,6 +21,7 @@ from fibrousx import compat
 from fibrousx.kinematics import Kinematics, deformation_gradient
 from fibrousx.results import censored
 from fibrousx.sampling import locate
+from fibrousx.solver import UPDATE_TOLERANCE
 from fibrousx.stress import first_piola
 
 
@@ -215,7 +216,7 @@ def long_axis_reach(problem, lambda_c, samples=2000):
 #: 2.0e-13 (octant, nested) and 7.4e-11 (octant, 11 k DOFs, P2 load
 #: stepping; the former bound 1e-12 took that for a displacement and gave
 #: X_c "> 5R" where the nested solve of the same case gave None).
-U0_ZERO = 1e-8
+U0_ZERO = UPDATE_TOLERANCE
 
 
 def zero_at_cell(u) -> bool:

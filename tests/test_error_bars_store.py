@@ -51,3 +51,22 @@ def test_the_member_key_carries_the_source_digest():
     key = source_digest()
     assert len(key) == 16 and int(key, 16) >= 0 and source_digest() == key
     assert studies.member_key(CELL).endswith("-" + key)
+
+
+def test_an_unreadable_store_is_not_pruned_and_not_a_failure(tmp_path, monkeypatch, caplog):
+    """prune_store runs on rank 0 alone, so an OSError there (an unreadable
+    store) is a warning, not an error that would stop rank 0 while the
+    others go on."""
+    import logging
+    from pathlib import Path
+
+    store = tmp_path / "mesh_family"
+    store.mkdir()
+
+    def unreadable(self):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "iterdir", unreadable)
+    with caplog.at_level(logging.WARNING, logger="fibrousx.studies"):
+        assert studies.prune_store(store) == []
+    assert "cannot look for stale mesh-family members" in caplog.text

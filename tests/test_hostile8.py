@@ -136,11 +136,12 @@ def test_a_sensing_distance_from_a_round_off_u0_is_undefined():
     the same case gave 2.0e-13): zero to the convergence check's 1e-8, so
     X_c along that line is None whichever solve ran (before, with a bound
     of 1e-12: "> 5R" after load stepping, None after nested iteration);
-    u0 at 1e-6 of it is a displacement (X_c where u/u0 = 0.1)."""
+    u0 at 1e-6 of it is a displacement (here u/u0 stays above 0.1 to the
+    end: X_c is the bound "> 5")."""
     from fibrousx.measures import sensing_distance
 
     X = np.linspace(1.0, 5.0, 41)
-    u = 0.05 * np.exp(-(X - 1.0))  # a profile rising from ~0 at the cell: u/u0 stays above 0.1
+    u = 0.05 * np.exp(-(X - 1.0))  # decaying to 0.05 e^-4 at X = 5; with u0 replaced, u/u0 stays above 0.1
     u[0] = 7.4e-11 * 0.05
     assert sensing_distance(X, u) is None
     u[0] = 1e-6 * 0.05

@@ -243,6 +243,14 @@ def test_read_mask_from_tiff_and_npy(tmp_path, caplog):
     assert vertices.max(axis=0) - vertices.min(axis=0) == pytest.approx([6, 6, 4])
     with pytest.raises(SegmentationError, match=re.escape("box.npy records no voxel size: give voxel_size")):
         surface_from_image(tmp_path / "box.npy")
+    # A file in a unit it cannot convert is usable with a voxel size given (before: refused all the same).
+    tifffile.imwrite(tmp_path / "box_inch.tif", big, imagej=True, resolution=(1, 1),
+                     metadata={"spacing": 1, "unit": "inch"})
+    vertices, _ = surface_from_image(tmp_path / "box_inch.tif", (1, 1, 1), smoothing=0, taubin_iterations=0,
+                                     keep_volume=False)
+    assert vertices.max(axis=0) - vertices.min(axis=0) == pytest.approx([6, 6, 4])
+    with pytest.raises(SegmentationError, match="in the unit 'inch'"):
+        surface_from_image(tmp_path / "box_inch.tif")
     # A voxel size that contradicts the file's (here given as x, y, z) is used, and said.
     with caplog.at_level(logging.WARNING, logger="fibrousx.geometry.segmentation"):
         surface_from_image(tmp_path / "box.tif", (0.5, 0.5, 2.0), smoothing=0, taubin_iterations=0)

@@ -171,7 +171,12 @@ def surface_from_image(path, voxel_size=None, label=None, smoothing=None, taubin
     :func:`surface_from_mask` with ``voxel_size`` ``(dz, dy, dx)`` in µm,
     by default the one the ImageJ TIFF records (:func:`read_voxel_size`)."""
     mask = read_mask(path, label)
-    recorded = read_voxel_size(path)
+    try:
+        recorded = read_voxel_size(path)
+    except SegmentationError:  # a unit it cannot convert: refused below only if no voxel_size was given
+        if voxel_size is None:
+            raise
+        recorded = None
     if voxel_size is None:
         if recorded is None:
             raise SegmentationError(f"{path} records no voxel size: give voxel_size = (dz, dy, dx) in µm")

@@ -138,8 +138,12 @@ def prune_store(store: Path) -> list[Path]:
 
     if MPI.COMM_WORLD.rank != 0 or not store.is_dir():
         return []
-    stale = [p for p in store.iterdir() if p.is_dir() and (m := MEMBER_FOLDER.match(p.name))
-             and m["digest"] != source_digest()]
+    try:
+        stale = [p for p in store.iterdir() if p.is_dir() and (m := MEMBER_FOLDER.match(p.name))
+                 and m["digest"] != source_digest()]
+    except OSError as exc:  # rank 0 alone: a cleanup, never a reason to stop (or to leave the others waiting)
+        log.warning("cannot look for stale mesh-family members in %s: %s", store, exc)
+        return []
     for p in stale:
         shutil.rmtree(p, ignore_errors=True)
     if stale:
