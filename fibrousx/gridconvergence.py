@@ -169,13 +169,19 @@ def observed_order(values, ratios, tol=1e-12, max_iterations=200):
     return p, ""
 
 
+def _number(value) -> float:
+    """A member's value as a float, NaN where it has none (None)."""
+    return math.nan if value is None else float(value)
+
+
 def estimate(values, ratios, band=BAND, formal=None) -> GridConvergence:
     """The grid-convergence record of φ1, φ2, φ3 (fine to coarse) on meshes
     of ratios (r21, r32) > 1; ``formal``: the order the discretisation
     should have, for the error of a sequence not in the asymptotic range
     (default the band's lower end; module docstring).  A member without a
-    value (NaN) leaves the record without an error bar (NaN), saying which."""
-    phi1, phi2, phi3 = (float(v) for v in values)
+    value (NaN, or None: a measure undefined there) leaves the record
+    without an error bar (NaN), saying which."""
+    phi1, phi2, phi3 = (_number(v) for v in values)
     r21, r32 = (float(r) for r in ratios)
     if not (r21 > 1 and r32 > 1):
         raise ValueError(f"refinement ratios must exceed 1 (fine to coarse), got r21 = {r21:g}, r32 = {r32:g}")
@@ -206,7 +212,7 @@ def censored_record(values, ratios, band=BAND) -> GridConvergence:
     ">", "value": X}``): the finest mesh's value or bound, no order and no
     error bar."""
     bounds = [i + 1 for i, v in enumerate(values) if is_censored(v)]
-    plain = [v["value"] if is_censored(v) else float(v) for v in values]
+    plain = [v["value"] if is_censored(v) else _number(v) for v in values]
     meshes = f"mesh{'es' if len(bounds) > 1 else ''} {', '.join(map(str, bounds))}"
     return GridConvergence(plain[0], math.nan, math.nan, False,
                            f"censored (a bound: the level lies past the boundary) on {meshes} (1 = finest)",

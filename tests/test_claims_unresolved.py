@@ -60,3 +60,6 @@ def test_a_family_with_a_member_without_a_value_says_so():
     rec = gc.estimate((0.99, 0.98, math.nan), (math.sqrt(2), math.sqrt(2)))
     assert math.isnan(rec.error) and not rec.asymptotic and rec.bound is None
     assert "no value on mesh 3 (1 = finest)" in rec.reason
+    # a measure undefined on a member (None in results.json, e.g. X_c where u0 = 0): the same, not a TypeError
+    undefined = gc.records([{"X": 0.99}, {"X": 0.98}, {"X": None}], gc.FACTORS)["X"]
+    assert math.isnan(undefined.error) and "no value on mesh 3 (1 = finest)" in undefined.reason
